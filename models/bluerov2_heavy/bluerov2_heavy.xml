@@ -1,0 +1,50 @@
+<mujoco model="bluerov2_heavy">
+  <!-- BlueROV2 Heavy as the paper's diagonal model (5), (44)-(46). Every number's source: README.md. -->
+  <compiler angle="radian" autolimits="true"/>
+
+  <default>
+    <default class="uuv">
+      <geom contype="0" conaffinity="0" group="0"/>
+      <site group="4" size="0.01"/>
+      <default class="thrust">
+        <motor ctrllimited="false"/>
+      </default>
+      <default class="torque">
+        <motor ctrllimited="false"/>
+      </default>
+    </default>
+  </default>
+
+  <custom>
+    <!-- h1..h6 of (45): (linear, quadratic) per surge, sway, heave; N s/m, N s^2/m^2 -->
+    <numeric name="damping_h" size="6" data="13.7 141 0 217 33 190"/>
+    <!-- g1..g6 of (46): (linear, quadratic) per roll, pitch, yaw; N m s, N m s^2 -->
+    <numeric name="damping_g" size="6" data="0 1.19 0.8 0.47 0 1.5"/>
+  </custom>
+
+  <worldbody>
+    <body name="base" childclass="uuv">
+      <freejoint name="root"/>
+      <!-- rigid mass (published); rigid inertia = published J_i minus the hull ellipsoid's J_A (README) -->
+      <inertial pos="0 0 0" mass="13.5" diaginertia="0.40936 0.31234 0.59134"/>
+      <!-- semi-axes fitted so that MuJoCo's ellipsoid added masses equal the published m_A -->
+      <geom name="hull" type="ellipsoid" size="0.2079 0.1947 0.1155" mass="0"
+            fluidshape="ellipsoid" fluidcoef="0 0 0 0 0" rgba="0.15 0.35 0.8 0.6"/>
+      <site name="thruster" pos="0 0 0"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <motor name="u1" class="thrust" site="thruster" gear="1 0 0 0 0 0"/>
+    <motor name="u2_x" class="torque" site="thruster" gear="0 0 0 1 0 0"/>
+    <motor name="u2_y" class="torque" site="thruster" gear="0 0 0 0 1 0"/>
+    <motor name="u2_z" class="torque" site="thruster" gear="0 0 0 0 0 1"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="position" objtype="site" objname="thruster"/>
+    <framequat name="orientation" objtype="site" objname="thruster"/>
+    <velocimeter name="linear_velocity" site="thruster"/>
+    <gyro name="angular_velocity" site="thruster"/>
+  </sensor>
+</mujoco>

@@ -1,0 +1,50 @@
+<mujoco model="remus100">
+  <!-- REMUS 100 as the paper's diagonal model (5), (44)-(46). Every number's source: README.md. -->
+  <compiler angle="radian" autolimits="true"/>
+
+  <default>
+    <default class="uuv">
+      <geom contype="0" conaffinity="0" group="0"/>
+      <site group="4" size="0.01"/>
+      <default class="thrust">
+        <motor ctrllimited="false"/>
+      </default>
+      <default class="torque">
+        <motor ctrllimited="false"/>
+      </default>
+    </default>
+  </default>
+
+  <custom>
+    <!-- h1..h6 of (45): (linear, quadratic) per surge, sway, heave; N s/m, N s^2/m^2 -->
+    <numeric name="damping_h" size="6" data="0.162 1.62 13.1 131 13.1 131"/>
+    <!-- g1..g6 of (46): (linear, quadratic) per roll, pitch, yaw; N m s, N m s^2 -->
+    <numeric name="damping_g" size="6" data="0.013 0.130 0.94 9.4 0.94 9.4"/>
+  </custom>
+
+  <worldbody>
+    <body name="base" childclass="uuv">
+      <freejoint name="root"/>
+      <!-- rigid mass (published); rigid inertia = published J_i minus the hull ellipsoid's J_A (README) -->
+      <inertial pos="0 0 0" mass="30.48" diaginertia="0.247 3.2044 3.2044"/>
+      <!-- semi-axes fitted so that MuJoCo's ellipsoid added masses equal the published m_A -->
+      <geom name="hull" type="ellipsoid" size="0.8879 0.1001 0.1001" mass="0"
+            fluidshape="ellipsoid" fluidcoef="0 0 0 0 0" rgba="0.9 0.8 0.2 0.6"/>
+      <site name="thruster" pos="0 0 0"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <motor name="u1" class="thrust" site="thruster" gear="1 0 0 0 0 0"/>
+    <motor name="u2_x" class="torque" site="thruster" gear="0 0 0 1 0 0"/>
+    <motor name="u2_y" class="torque" site="thruster" gear="0 0 0 0 1 0"/>
+    <motor name="u2_z" class="torque" site="thruster" gear="0 0 0 0 0 1"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="position" objtype="site" objname="thruster"/>
+    <framequat name="orientation" objtype="site" objname="thruster"/>
+    <velocimeter name="linear_velocity" site="thruster"/>
+    <gyro name="angular_velocity" site="thruster"/>
+  </sensor>
+</mujoco>

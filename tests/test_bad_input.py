@@ -1,0 +1,95 @@
+"""Bad input gets an error that names the problem."""
+
+import numpy as np
+import pytest
+
+from uuv_mujoco.paper.dynamics import State, StateError
+from uuv_mujoco.paper.vehicle import ParameterError
+from uuv_mujoco.plant.model_file import ModelFileError, load_vehicle
+from uuv_mujoco.plant.mujoco_plant import MujocoPlant
+
+V = "bluerov2_heavy"
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        ((r'<motor name="u2_z"[^/]*/>', ""), "missing actuator named 'u2_z'"),
+        ((r'<motor name="u1"[^/]*/>', ""), "missing actuator named 'u1'"),
+        ((r'name="hull"', 'name="shell"'), "missing hull geom named 'hull'"),
+        ((r'fluidshape="ellipsoid" ', ""), "fluidshape"),
+        ((r'type="ellipsoid"', 'type="box"'), "must be an ellipsoid"),
+        ((r'<numeric name="damping_h"[^/]*/>', ""), "missing damping data <numeric name='damping_h'"),
+        ((r'<numeric name="damping_g"[^/]*/>', ""), "missing damping data <numeric name='damping_g'"),
+        ((r'name="damping_h" size="6" data="[^"]*"', 'name="damping_h" size="4" data="1 2 3 4"'),
+         "numeric 'damping_h' must hold 6 values"),
+        ((r'data="13.7 141', 'data="13.7 -141'), r"damping coefficients must be non-negative, got h2 = -141"),
+        ((r'gear="1 0 0 0 0 0"', 'gear="0 1 0 0 0 0"'), "actuator 'u1' must be a <motor> on site 'thruster'"),
+        ((r'<inertial pos="0 0 0"', '<inertial pos="0.1 0 0"'), "centre of mass at its origin"),
+        ((r'<velocimeter name="linear_velocity"[^/]*/>', ""), "missing sensor named 'linear_velocity'"),
+        ((r'mass="13.5"', 'mass="-13.5"'), "mass"),
+        ((r'diaginertia="[^"]*"', 'diaginertia="0 0.3 0.5"'), "inertia"),
+        ((r"</mujoco>", "</mujoc>"), "does not compile"),
+    ],
+)
+def test_a_broken_model_file_is_refused_with_the_problem_named(edited_model, edit, message):
+    scene = edited_model(V, edit, regex=True)
+    with pytest.raises(ModelFileError) as info:
+        load_vehicle(scene)
+    assert message in str(info.value), str(info.value)
+    with pytest.raises(ModelFileError):
+        MujocoPlant(scene)
+
+
+def test_unknown_vehicle_and_missing_file(tmp_path):
+    with pytest.raises(ModelFileError, match="unknown vehicle 'nautilus'.*bluerov2_heavy, remus100"):
+        load_vehicle("nautilus")
+    with pytest.raises(ModelFileError, match="does not exist"):
+        load_vehicle(tmp_path / "none.xml")
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"m_rb": 0.0}, "rigid mass must be positive"),
+        ({"m_rb": -2.0}, "rigid mass must be positive"),
+        ({"J_rb": [0.4, 0.0, 0.5]}, "rigid inertia J_rb must be positive"),
+        ({"M_A": [1.0, -1.0, 0.0]}, "M_A must be non-negative"),
+        ({"g": [0, 1, 0, 1, 0, -1]}, "g6 = -1"),
+        ({"h": [1, 2, 3]}, "h must have 6 entries"),
+        ({"J_rb": [0.4, np.nan, 0.5]}, "must be finite"),
+    ],
+)
+def test_vehicle_parameters_are_validated(change, message):
+    params = load_vehicle(V)
+    with pytest.raises(ParameterError, match=message):
+        params.replace(**change)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"q": [1.0, 0.0, 0.0, 0.1]}, "unit quaternion"),
+        ({"q": [np.nan, 0.0, 0.0, 0.0]}, "q is not finite"),
+        ({"v": [0.0, np.inf, 0.0]}, "v is not finite"),
+        ({"p": [0.0, 0.0]}, "p must have 3 entries"),
+    ],
+)
+def test_bad_states_are_refused(kwargs, message):
+    base = dict(p=[0.0, 0.0, 0.0], q=[1.0, 0.0, 0.0, 0.0], v=[0.0, 0.0, 0.0], w=[0.0, 0.0, 0.0])
+    base.update(kwargs)
+    with pytest.raises(StateError, match=message):
+        State(**base)
+
+
+def test_bad_plant_options():
+    with pytest.raises(ValueError, match="variant must be one of"):
+        MujocoPlant(variant="turbulent")
+    with pytest.raises(ValueError, match="use variant='fluid'"):
+        MujocoPlant(current=(0.5, 0, 0))
+    with pytest.raises(ValueError, match="timestep must be a positive"):
+        MujocoPlant(timestep=-0.01)
+    with pytest.raises(ValueError, match="integrator must be one of"):
+        MujocoPlant(integrator="leapfrog")
+    with MujocoPlant() as plant, pytest.raises(StateError, match="takes a State"):
+        plant.set_state(np.zeros(13))

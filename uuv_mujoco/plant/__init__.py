@@ -1,0 +1,1 @@
+"""The MuJoCo plant: model files, frame conversions, the passive-force callback."""

@@ -1,0 +1,227 @@
+"""Vehicle model files: find, compile, check, and read the vehicle's numbers from them.
+
+The MJCF file is the one owner of a vehicle's numbers. MuJoCo's compiled model already knows
+the rigid mass and inertia and the hull ellipsoid's added mass (``geom_fluid``, per unit
+density); the damping coefficients h1..h6, g1..g6 are stored as ``<custom><numeric>`` fields
+``damping_h`` and ``damping_g``. This module turns a compiled model into a
+:class:`~uuv_mujoco.paper.vehicle.VehicleParams` and refuses a file that lacks what the
+paper's model needs, naming what is missing.
+
+Element names a vehicle file must use (see ``models/*/README.md``):
+
+==================  =========================================================
+name                element
+==================  =========================================================
+``base``            the one free body (centre of mass at its origin)
+``root``            its free joint
+``hull``            ellipsoid geom, ``fluidshape="ellipsoid"``, at the body origin
+``thruster``        site at the body origin, axes aligned with the body
+``u1``              motor on ``thruster``, gear ``1 0 0 0 0 0`` (force along body x)
+``u2_x/y/z``        motors on ``thruster``, gear ``0 0 0 1 0 0`` etc. (body torques)
+``damping_h``       custom numeric, 6 values: h1..h6 of (45)
+``damping_g``       custom numeric, 6 values: g1..g6 of (46)
+==================  =========================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..paper.vehicle import ParameterError, VehicleParams
+
+__all__ = [
+    "ModelFileError",
+    "MODELS_DIR",
+    "VEHICLES",
+    "DEFAULT_VEHICLE",
+    "scene_path",
+    "compile_scene",
+    "load_vehicle",
+    "ModelLayout",
+    "check_model",
+]
+
+#: The repository's ``models/`` folder (the package is installed in editable mode).
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: Presets shipped in ``models/``; the first is the default.
+VEHICLES = ("bluerov2_heavy", "remus100")
+DEFAULT_VEHICLE = VEHICLES[0]
+
+ACTUATORS = ("u1", "u2_x", "u2_y", "u2_z")
+_GEARS = {
+    "u1": (1, 0, 0, 0, 0, 0),
+    "u2_x": (0, 0, 0, 1, 0, 0),
+    "u2_y": (0, 0, 0, 0, 1, 0),
+    "u2_z": (0, 0, 0, 0, 0, 1),
+}
+_SENSORS = ("position", "orientation", "linear_velocity", "angular_velocity")
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be compiled, or lacks what the paper's model needs."""
+
+
+def scene_path(vehicle: str | Path) -> Path:
+    """``models/<vehicle>/scene.xml`` for a preset name, or the given path to a scene file."""
+    if isinstance(vehicle, str) and vehicle in VEHICLES:
+        return MODELS_DIR / vehicle / "scene.xml"
+    path = Path(vehicle)
+    if path.suffix.lower() != ".xml":
+        raise ModelFileError(
+            f"unknown vehicle {str(vehicle)!r}: give one of {', '.join(VEHICLES)} or a path to an MJCF scene (.xml)"
+        )
+    if not path.is_file():
+        raise ModelFileError(f"model file {str(path)!r} does not exist")
+    return path
+
+
+def compile_scene(vehicle: str | Path) -> mujoco.MjModel:
+    """Compile a scene file; MuJoCo's parser message is kept in the error."""
+    path = scene_path(vehicle)
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        raise ModelFileError(f"model file {str(path)!r} does not compile: {exc}") from exc
+
+
+def _id(model: mujoco.MjModel, objtype, name: str, what: str, path: str) -> int:
+    idx = mujoco.mj_name2id(model, objtype, name)
+    if idx < 0:
+        raise ModelFileError(f"model {path!r}: missing {what} named {name!r}")
+    return idx
+
+
+@dataclass(frozen=True)
+class ModelLayout:
+    """Indices of the named elements in a compiled model."""
+
+    body: int
+    joint: int
+    qposadr: int
+    dofadr: int
+    hull: int
+    actuators: tuple[int, int, int, int]
+
+
+def check_model(model: mujoco.MjModel, path: str = "<model>") -> ModelLayout:
+    """Check the compiled model against the conventions above; return its layout."""
+    body = _id(model, mujoco.mjtObj.mjOBJ_BODY, "base", "body", path)
+    joint = _id(model, mujoco.mjtObj.mjOBJ_JOINT, "root", "free joint", path)
+    if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE or model.jnt_bodyid[joint] != body:
+        raise ModelFileError(f"model {path!r}: joint 'root' must be the free joint of body 'base'")
+    if model.nv != 6:
+        raise ModelFileError(f"model {path!r}: the vehicle must be the only moving body (nv = 6), got nv = {model.nv}")
+    if np.linalg.norm(model.body_ipos[body]) > 1e-12 or np.linalg.norm(model.body_iquat[body] - [1, 0, 0, 0]) > 1e-12:
+        raise ModelFileError(
+            f"model {path!r}: body 'base' must have its centre of mass at its origin and principal axes along "
+            f"the body axes (got ipos {model.body_ipos[body].tolist()}, iquat {model.body_iquat[body].tolist()})"
+        )
+    hull = _id(model, mujoco.mjtObj.mjOBJ_GEOM, "hull", "hull geom", path)
+    if model.geom_bodyid[hull] != body or model.geom_type[hull] != mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        raise ModelFileError(f"model {path!r}: geom 'hull' must be an ellipsoid on body 'base'")
+    if model.geom_fluid[hull, 0] != 1.0:
+        raise ModelFileError(f"model {path!r}: geom 'hull' must have fluidshape=\"ellipsoid\"")
+    if (
+        np.linalg.norm(model.geom_pos[hull]) > 1e-12
+        or np.linalg.norm(model.geom_quat[hull] - [1, 0, 0, 0]) > 1e-12
+    ):
+        raise ModelFileError(f"model {path!r}: geom 'hull' must sit at the body origin, aligned with the body axes")
+    others = [g for g in range(model.ngeom) if g != hull and model.geom_fluid[g, 0] != 0.0]
+    if others:
+        raise ModelFileError(
+            f"model {path!r}: only geom 'hull' may carry the ellipsoid fluid model, also found geoms {others}"
+        )
+    site = _id(model, mujoco.mjtObj.mjOBJ_SITE, "thruster", "site", path)
+    if (
+        model.site_bodyid[site] != body
+        or np.linalg.norm(model.site_pos[site]) > 1e-12
+        or np.linalg.norm(model.site_quat[site] - [1, 0, 0, 0]) > 1e-12
+    ):
+        raise ModelFileError(f"model {path!r}: site 'thruster' must sit at the origin of body 'base', aligned with it")
+    acts = []
+    for name in ACTUATORS:
+        a = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name, "actuator", path)
+        ok = (
+            model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_SITE
+            and model.actuator_trnid[a, 0] == site
+            and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+            and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
+            and model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
+            and model.actuator_gainprm[a, 0] == 1.0
+            and np.array_equal(model.actuator_gear[a], _GEARS[name])
+        )
+        if not ok:
+            raise ModelFileError(
+                f"model {path!r}: actuator {name!r} must be a <motor> on site 'thruster' with gear "
+                f"\"{' '.join(map(str, _GEARS[name]))}\" and unit gain"
+            )
+        if model.actuator_forcelimited[a]:
+            raise ModelFileError(
+                f"model {path!r}: actuator {name!r}: use ctrlrange for limits, not forcerange"
+            )
+        acts.append(a)
+    if model.nu != 4:
+        raise ModelFileError(f"model {path!r}: expected exactly the 4 actuators {ACTUATORS}, got nu = {model.nu}")
+    for name in _SENSORS:
+        _id(model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor", path)
+    disabled = model.opt.disableflags
+    if (disabled & mujoco.mjtDisableBit.mjDSBL_SPRING) and (disabled & mujoco.mjtDisableBit.mjDSBL_DAMPER):
+        raise ModelFileError(
+            f"model {path!r}: with both spring and damper disabled MuJoCo skips the passive callback, "
+            "which carries the damping and the added-mass acceleration terms"
+        )
+    return ModelLayout(
+        body=body,
+        joint=joint,
+        qposadr=int(model.jnt_qposadr[joint]),
+        dofadr=int(model.jnt_dofadr[joint]),
+        hull=hull,
+        actuators=tuple(acts),
+    )
+
+
+def _numeric(model: mujoco.MjModel, name: str, size: int, path: str) -> np.ndarray:
+    idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if idx < 0:
+        raise ModelFileError(f"model {path!r}: missing damping data <numeric name={name!r} size=\"{size}\"/>")
+    adr, n = model.numeric_adr[idx], model.numeric_size[idx]
+    if n != size:
+        raise ModelFileError(f"model {path!r}: numeric {name!r} must hold {size} values, holds {n}")
+    return np.array(model.numeric_data[adr : adr + n], dtype=float)
+
+
+def vehicle_params(model: mujoco.MjModel, path: str = "<model>") -> VehicleParams:
+    """The paper's M, J, h, g of a compiled, checked model.
+
+    M = m_RB + ρ·(virtual mass of the hull ellipsoid), J = J_RB + ρ·(virtual inertia), where ρ
+    is ``option/density``: exactly the added mass MuJoCo's ellipsoid model applies.
+    """
+    layout = check_model(model, path)
+    rho = float(model.opt.density)
+    if rho <= 0.0:
+        raise ModelFileError(f"model {path!r}: option density must be positive (water: 1000 kg/m^3), got {rho}")
+    fluid = model.geom_fluid[layout.hull]
+    # the scene's model name, "<vehicle> scene" by the Menagerie convention
+    name = model.names[: model.names.index(b"\0")].decode().removesuffix(" scene")
+    try:
+        return VehicleParams(
+            name=name,
+            m_rb=float(model.body_mass[layout.body]),
+            J_rb=np.array(model.body_inertia[layout.body]),
+            M_A=rho * np.array(fluid[6:9]),
+            J_A=rho * np.array(fluid[9:12]),
+            h=_numeric(model, "damping_h", 6, path),
+            g=_numeric(model, "damping_g", 6, path),
+        )
+    except ParameterError as exc:
+        raise ModelFileError(f"model {path!r}: {exc}") from exc
+
+
+def load_vehicle(vehicle: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
+    """Compile a preset (by name) or scene file and return its paper parameters."""
+    path = scene_path(vehicle)
+    return vehicle_params(compile_scene(path), str(path))

@@ -1,0 +1,240 @@
+"""The MuJoCo plant: a vehicle scene stepped by MuJoCo, read and driven in the paper's variables.
+
+Two variants:
+
+``"exact"``
+    The hull ellipsoid's drag and lift are off (``fluidcoef = 0``), viscosity and current are
+    zero; MuJoCo's ellipsoid model supplies the velocity terms of added mass and the passive
+    callback (:mod:`uuv_mujoco.plant.passive`) adds the damping h(v)v, g(ω)ω and the
+    acceleration terms −M_A v̇, −J_A ω̇. The body then obeys the paper's model (5) with
+    M = m_RB + M_A and J = J_RB + J_A.
+``"fluid"``
+    As "exact", plus the ellipsoid model's own blunt and slender drag, angular drag, Kutta
+    and Magnus lift at MuJoCo's default coefficients, and optionally a uniform current
+    (MuJoCo's ``wind``, world frame). Damping then acts on the velocity relative to the water.
+    This is hydrodynamics the paper's model does not have.
+
+Both plants (this one and :class:`uuv_mujoco.analytic.AnalyticModel`) expose the same
+small interface: ``state`` (a :class:`~uuv_mujoco.paper.dynamics.State`), ``time``,
+``set_state``, ``step(u1, u2)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..paper.dynamics import State, StateError
+from . import passive
+from .frames import mujoco_from_state, state_from_mujoco
+from .model_file import DEFAULT_VEHICLE, check_model, compile_scene, scene_path, vehicle_params
+
+__all__ = ["MujocoPlant", "PlantError", "VARIANTS", "MUJOCO_DEFAULT_FLUIDCOEF"]
+
+VARIANTS = ("exact", "fluid")
+#: MuJoCo's default ellipsoid coefficients: blunt drag, slender drag, angular drag, Kutta lift,
+#: Magnus lift (MJCF reference, geom/fluidcoef).
+MUJOCO_DEFAULT_FLUIDCOEF = (0.5, 0.25, 1.5, 1.0, 1.0)
+
+
+class PlantError(RuntimeError):
+    """The simulation cannot go on: a non-finite state, or a MuJoCo warning during a step."""
+
+
+class MujocoPlant:
+    """A vehicle scene in MuJoCo with the paper's hydrodynamics imposed.
+
+    Parameters
+    ----------
+    vehicle
+        A preset name (``"bluerov2_heavy"``, ``"remus100"``) or a path to a scene file.
+    variant
+        ``"exact"`` or ``"fluid"`` (see the module docstring).
+    current
+        Uniform current in the world frame (m/s); only with ``variant="fluid"``.
+    timestep, integrator
+        Override the scene's ``option`` (integrator: a name such as ``"RK4"``, ``"Euler"``,
+        ``"implicitfast"``).
+    """
+
+    def __init__(
+        self,
+        vehicle: str | Path = DEFAULT_VEHICLE,
+        *,
+        variant: str = "exact",
+        current=(0.0, 0.0, 0.0),
+        timestep: float | None = None,
+        integrator: str | None = None,
+    ):
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        current = np.array(current, dtype=float).reshape(-1)
+        if current.shape != (3,) or not np.all(np.isfinite(current)):
+            raise ValueError(f"current must be 3 finite numbers (m/s, world frame), got {current.tolist()}")
+        if variant == "exact" and np.any(current != 0.0):
+            raise ValueError("a current is hydrodynamics the paper's model does not have: use variant='fluid'")
+        self.path = scene_path(vehicle)
+        self.variant = variant
+        # Compile before anything is registered (the compiler runs passive forces).
+        passive.check_available()
+        model = compile_scene(self.path)
+        self.layout = check_model(model, str(self.path))
+        self.vehicle = vehicle_params(model, str(self.path))
+        if timestep is not None:
+            if not (np.isfinite(timestep) and timestep > 0.0):
+                raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+            model.opt.timestep = float(timestep)
+        if integrator is not None:
+            names = {
+                k.removeprefix("mjINT_").lower(): getattr(mujoco.mjtIntegrator, k)
+                for k in dir(mujoco.mjtIntegrator)
+                if k.startswith("mjINT_")
+            }
+            key = integrator.lower()
+            if key not in names:
+                raise ValueError(f"integrator must be one of {sorted(names)}, got {integrator!r}")
+            model.opt.integrator = names[key]
+        hull = self.layout.hull
+        if variant == "exact":
+            model.geom_fluid[hull, 1:6] = 0.0
+            model.opt.viscosity = 0.0
+            model.opt.wind[:] = 0.0
+        else:
+            model.geom_fluid[hull, 1:6] = MUJOCO_DEFAULT_FLUIDCOEF
+            model.opt.wind[:] = current
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._params = self._parameter_vector()
+        self._status = np.zeros(2)
+        a, b = self.layout.qposadr, self.layout.dofadr
+        self._qpos = self.data.qpos[a : a + 7]
+        self._qvel = self.data.qvel[b : b + 6]
+        self._ctrl = self.data.ctrl
+        self._act = np.array(self.layout.actuators)
+        self._warnings = self.data.warning.number
+        self._registration = passive.register(self.data, self._params, self._status)
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _parameter_vector(self) -> np.ndarray:
+        m, v, lay = self.model, self.vehicle, self.layout
+        prm = np.zeros(passive.N_PARAMS)
+        prm[passive.QPOSADR] = lay.qposadr
+        prm[passive.DOFADR] = lay.dofadr
+        prm[passive.ACT : passive.ACT + 4] = lay.actuators
+        prm[passive.M_RB] = v.m_rb
+        prm[passive.J_RB : passive.J_RB + 3] = v.J_rb
+        prm[passive.M_A : passive.M_A + 3] = v.M_A
+        prm[passive.J_A : passive.J_A + 3] = v.J_A
+        prm[passive.H : passive.H + 6] = v.h
+        prm[passive.G : passive.G + 6] = v.g
+        prm[passive.WIND : passive.WIND + 3] = m.opt.wind
+        for k, a in enumerate(lay.actuators):
+            limited = bool(m.actuator_ctrllimited[a])
+            prm[passive.CTRL_LO + k] = m.actuator_ctrlrange[a, 0] if limited else -np.inf
+            prm[passive.CTRL_HI + k] = m.actuator_ctrlrange[a, 1] if limited else np.inf
+        return prm
+
+    # -- the common plant interface ----------------------------------------------------------
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def integrator(self) -> str:
+        """MuJoCo's integrator, e.g. ``"RK4"``."""
+        return mujoco.mjtIntegrator(self.model.opt.integrator).name.removeprefix("mjINT_")
+
+    @property
+    def state(self) -> State:
+        """(p, q, v, ω) in the paper's frames (v in the body frame)."""
+        return state_from_mujoco(self.data.qpos, self.data.qvel, self.layout.qposadr, self.layout.dofadr)
+
+    def set_state(self, state: State, time: float = 0.0) -> None:
+        """Set (p, q, v, ω) and the time; the actuators keep their controls."""
+        if not isinstance(state, State):
+            raise StateError(f"set_state takes a State, got {type(state).__name__}")
+        self._check_open()
+        qpos, qvel = mujoco_from_state(state)
+        self._qpos[:] = qpos
+        self._qvel[:] = qvel
+        self.data.time = float(time)
+        self._status[1] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_input(self, u1: float, u2) -> None:
+        """Write u1 (N) and u2 (N m, body axes) to ``ctrl``; held until the next call."""
+        ctrl, act = self._ctrl, self._act
+        ctrl[act[0]] = u1
+        ctrl[act[1]] = u2[0]
+        ctrl[act[2]] = u2[1]
+        ctrl[act[3]] = u2[2]
+
+    @property
+    def input(self) -> tuple[float, np.ndarray]:
+        """The (u1, u2) the actuators apply, after MuJoCo's ctrlrange clamp."""
+        u = np.clip(
+            self._ctrl[self._act],
+            self._params[passive.CTRL_LO : passive.CTRL_LO + 4],
+            self._params[passive.CTRL_HI : passive.CTRL_HI + 4],
+        )
+        return float(u[0]), u[1:4].copy()
+
+    def step(self, u1: float | None = None, u2=None, nstep: int = 1) -> None:
+        """Advance ``nstep`` timesteps, with (u1, u2) written first if given and held throughout.
+
+        Raises :class:`PlantError` if the state became non-finite or MuJoCo warned (for example
+        of a bad acceleration, after which MuJoCo would silently reset the data).
+        """
+        if self._registration.closed:
+            self._check_open()
+        if u1 is not None:
+            self.set_input(u1, u2)
+        before = int(self._warnings.sum())
+        t0 = self.data.time
+        mujoco.mj_step(self.model, self.data, nstep)
+        if self._status[1] != 0.0 or self._warnings.sum() != before:
+            self._raise_fault(t0)
+
+    def _raise_fault(self, t0: float):
+        qpos, qvel = np.array(self._qpos), np.array(self._qvel)
+        bad = [n for n, x in (("p", qpos[:3]), ("q", qpos[3:]), ("qvel", qvel)) if not np.all(np.isfinite(x))]
+        warned = [
+            f"{mujoco.mjtWarning(i).name} (index {w.lastinfo})" for i, w in enumerate(self.data.warning) if w.number > 0
+        ]
+        parts = []
+        if self._status[1] != 0.0:
+            parts.append("the passive callback saw a non-finite state" + (f" ({', '.join(bad)})" if bad else ""))
+        if warned:
+            parts.append("MuJoCo warned " + "; ".join(warned) + " and reset the data")
+        raise PlantError(f"simulation stopped in the step from t = {t0:.6g} s: " + "; ".join(parts))
+
+    # -- lifetime -----------------------------------------------------------------------------
+    def _check_open(self):
+        if self._registration.closed:
+            raise PlantError("the plant is closed")
+
+    def close(self) -> None:
+        """Leave the callback table; the last plant to close uninstalls the callback."""
+        self._registration.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._registration.closed
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        reg = getattr(self, "_registration", None)
+        if reg is not None:
+            reg.close()

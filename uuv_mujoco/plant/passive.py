@@ -1,0 +1,313 @@
+"""The passive-force callback that makes MuJoCo's free body obey the paper's model (5).
+
+MuJoCo integrates the rigid body, M_RB ν̇ = −C_RB(ν)ν + τ, and its ellipsoid fluid model
+(``fluidcoef="0 0 0 0 0"``) adds only the velocity terms of added mass, −S(ω)M_A v on the
+force and −S(v)M_A v − S(ω)J_A ω on the torque. This callback adds, in the body frame,
+
+    F = −h(v_r) v_r − M_A v̇*,        τ = −g(ω) ω − J_A ω̇*,
+
+where (v̇*, ω̇*) is the acceleration of the full model with M = m_RB + M_A, J = J_RB + J_A:
+
+    M v̇* = −S(ω) m_RB v + F_fluid + B1 u1 − h(v_r) v_r,
+    J ω̇* = −S(ω) J_RB ω + τ_fluid + u2 − g(ω) ω,
+
+with F_fluid, τ_fluid MuJoCo's own ``qfrc_fluid`` (so the same code is exact for the "fluid"
+variant, whose drag and lift are part of F_fluid) and v_r = v − Rᵀ·wind the velocity relative
+to the water (v_r = v without a current). MuJoCo's rigid body then has m_RB v̇ = M v̇* − M_A v̇*
+= m_RB v̇*: the body obeys (5) exactly, at every stage of every integrator.
+
+The callback is one global per process (``mujoco.set_mjcb_passive``). It is a native function
+(a numba ``cfunc``): Python is never entered during ``mj_step``. Plants register their
+``mjData`` in a process-wide table; the callback finds the calling ``mjData`` there and does
+nothing for any other (so a foreign model stepped meanwhile is left as MuJoCo computes it).
+A non-finite state makes the callback add nothing and raise a flag, which
+:class:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant` turns into an exception after the step.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import mujoco
+import numba as nb
+import numpy as np
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["PassiveCallbackError", "Registration", "register", "N_PARAMS"]
+
+MAX_PLANTS = 64
+_COLS = ("data", "qpos", "qvel", "ctrl", "qfrc_passive", "qfrc_fluid", "params", "status")
+
+
+class PassiveCallbackError(RuntimeError):
+    """The global passive callback cannot be installed or is in an unexpected state."""
+
+
+# Offsets in a plant's parameter vector (float64); module constants so numba freezes them.
+QPOSADR = 0
+DOFADR = 1
+ACT = 2  # 4 ctrl indices: u1, u2_x, u2_y, u2_z
+M_RB = 6
+J_RB = 7  # 3
+M_A = 10  # 3
+J_A = 13  # 3
+H = 16  # 6
+G = 22  # 6
+WIND = 28  # 3, world frame
+CTRL_LO = 31  # 4
+CTRL_HI = 35  # 4
+N_PARAMS = 39
+
+
+@intrinsic
+def _voidptr_to_int(typingctx, ptr):
+    sig = types.int64(ptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _int_to_f64ptr(typingctx, addr):
+    sig = types.CPointer(types.float64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _int_to_i64ptr(typingctx, addr):
+    sig = types.CPointer(types.int64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
+
+    return sig, codegen
+
+
+_NC = len(_COLS)
+# The table the native callback reads: one row per registered mjData (0 = free row).
+_TABLE = np.zeros((MAX_PLANTS, _NC), dtype=np.int64)
+_TABLE_ADDR = int(_TABLE.ctypes.data)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
+    """Body-frame callback force (out[0:3], world frame) and torque (out[3:6], body frame).
+
+    Returns False (and leaves ``out`` zero) if the state is not finite.
+    """
+    a = int(prm[QPOSADR])
+    b = int(prm[DOFADR])
+    q0 = qpos[a + 3]
+    q1 = qpos[a + 4]
+    q2 = qpos[a + 5]
+    q3 = qpos[a + 6]
+    for i in range(6):
+        out[i] = 0.0
+    s = q0 + q1 + q2 + q3
+    vs = qvel[b] + qvel[b + 1] + qvel[b + 2] + qvel[b + 3] + qvel[b + 4] + qvel[b + 5]
+    if not (np.isfinite(s) and np.isfinite(vs)):
+        return False
+    # R(q) of (2) with the consistent sign; MuJoCo normalises q inside mj_step, so does this.
+    n2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    inv = 1.0 / np.sqrt(n2)
+    q0 *= inv
+    q1 *= inv
+    q2 *= inv
+    q3 *= inv
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2.0 * (q1 * q2 - q0 * q3)
+    r02 = 2.0 * (q1 * q3 + q0 * q2)
+    r10 = 2.0 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2.0 * (q2 * q3 - q0 * q1)
+    r20 = 2.0 * (q1 * q3 - q0 * q2)
+    r21 = 2.0 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    # v = Rᵀ qvel[0:3] (world -> body); ω = qvel[3:6] is already in the body frame.
+    x, y, z = qvel[b], qvel[b + 1], qvel[b + 2]
+    v0 = r00 * x + r10 * y + r20 * z
+    v1 = r01 * x + r11 * y + r21 * z
+    v2 = r02 * x + r12 * y + r22 * z
+    w0, w1, w2 = qvel[b + 3], qvel[b + 4], qvel[b + 5]
+    # velocity relative to the water, v_r = v − Rᵀ wind
+    x, y, z = prm[WIND], prm[WIND + 1], prm[WIND + 2]
+    vr0 = v0 - (r00 * x + r10 * y + r20 * z)
+    vr1 = v1 - (r01 * x + r11 * y + r21 * z)
+    vr2 = v2 - (r02 * x + r12 * y + r22 * z)
+    # MuJoCo's fluid force, world -> body; its torque is in the body frame already.
+    x, y, z = qfrc_fluid[b], qfrc_fluid[b + 1], qfrc_fluid[b + 2]
+    f0 = r00 * x + r10 * y + r20 * z
+    f1 = r01 * x + r11 * y + r21 * z
+    f2 = r02 * x + r12 * y + r22 * z
+    t0, t1, t2 = qfrc_fluid[b + 3], qfrc_fluid[b + 4], qfrc_fluid[b + 5]
+    # actuator forces: unit-gain motors on the body axes (checked by model_file.check_model)
+    u = np.empty(4)
+    for k in range(4):
+        c = ctrl[int(prm[ACT + k])]
+        lo = prm[CTRL_LO + k]
+        hi = prm[CTRL_HI + k]
+        u[k] = lo if c < lo else (hi if c > hi else c)
+    # damping h(v_r) v_r, g(ω) ω of (45)-(46)
+    h = H
+    g = G
+    d0 = (prm[h] + prm[h + 1] * abs(vr0)) * vr0
+    d1 = (prm[h + 2] + prm[h + 3] * abs(vr1)) * vr1
+    d2 = (prm[h + 4] + prm[h + 5] * abs(vr2)) * vr2
+    e0 = (prm[g] + prm[g + 1] * abs(w0)) * w0
+    e1 = (prm[g + 2] + prm[g + 3] * abs(w1)) * w1
+    e2 = (prm[g + 4] + prm[g + 5] * abs(w2)) * w2
+    m = prm[M_RB]
+    ma0, ma1, ma2 = prm[M_A], prm[M_A + 1], prm[M_A + 2]
+    ja0, ja1, ja2 = prm[J_A], prm[J_A + 1], prm[J_A + 2]
+    jr0, jr1, jr2 = prm[J_RB], prm[J_RB + 1], prm[J_RB + 2]
+    # rigid-body Coriolis in the body frame: −S(ω) m_RB v and −S(ω) J_RB ω
+    c0 = -m * (w1 * v2 - w2 * v1)
+    c1 = -m * (w2 * v0 - w0 * v2)
+    c2 = -m * (w0 * v1 - w1 * v0)
+    k0 = -(w1 * jr2 * w2 - w2 * jr1 * w1)
+    k1 = -(w2 * jr0 * w0 - w0 * jr2 * w2)
+    k2 = -(w0 * jr1 * w1 - w1 * jr0 * w0)
+    # model accelerations (v̇*, ω̇*)
+    a0 = (c0 + f0 + u[0] - d0) / (m + ma0)
+    a1 = (c1 + f1 - d1) / (m + ma1)
+    a2 = (c2 + f2 - d2) / (m + ma2)
+    b0 = (k0 + t0 + u[1] - e0) / (jr0 + ja0)
+    b1 = (k1 + t1 + u[2] - e1) / (jr1 + ja1)
+    b2 = (k2 + t2 + u[3] - e2) / (jr2 + ja2)
+    # callback force (body) -> world, torque stays in the body frame
+    F0 = -d0 - ma0 * a0
+    F1 = -d1 - ma1 * a1
+    F2 = -d2 - ma2 * a2
+    out[0] = r00 * F0 + r01 * F1 + r02 * F2
+    out[1] = r10 * F0 + r11 * F1 + r12 * F2
+    out[2] = r20 * F0 + r21 * F1 + r22 * F2
+    out[3] = -e0 - ja0 * b0
+    out[4] = -e1 - ja1 * b1
+    out[5] = -e2 - ja2 * b2
+    return True
+
+
+def _build_callback(table_addr: int, nrows: int, ncol: int):
+    @nb.cfunc(types.void(types.voidptr, types.voidptr), nopython=True, error_model="numpy")
+    def _mjcb_passive(m, d):
+        daddr = _voidptr_to_int(d)
+        table = nb.carray(_int_to_i64ptr(table_addr), (nrows, ncol))
+        row = -1
+        for k in range(nrows):
+            if table[k, 0] == daddr:
+                row = k
+                break
+        if row < 0:
+            return
+        prm = nb.carray(_int_to_f64ptr(table[row, 6]), (N_PARAMS,))
+        nq = int(prm[QPOSADR]) + 7
+        nv = int(prm[DOFADR]) + 6
+        qpos = nb.carray(_int_to_f64ptr(table[row, 1]), (nq,))
+        qvel = nb.carray(_int_to_f64ptr(table[row, 2]), (nv,))
+        ctrl = nb.carray(_int_to_f64ptr(table[row, 3]), (4,))
+        qfrc_passive = nb.carray(_int_to_f64ptr(table[row, 4]), (nv,))
+        qfrc_fluid = nb.carray(_int_to_f64ptr(table[row, 5]), (nv,))
+        status = nb.carray(_int_to_f64ptr(table[row, 7]), (2,))
+        out = np.empty(6)
+        status[0] += 1.0
+        if passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
+            b = nv - 6
+            for i in range(6):
+                qfrc_passive[b + i] += out[i]
+        else:
+            status[1] = 1.0
+
+    return _mjcb_passive
+
+
+_lock = threading.Lock()
+_callback = None  # the compiled cfunc, built on first use (about 1 s)
+_active = 0
+
+
+def _native():
+    global _callback
+    if _callback is None:
+        _callback = _build_callback(_TABLE_ADDR, MAX_PLANTS, _NC)
+    return _callback
+
+
+class Registration:
+    """One mjData's row in the callback table. ``close()`` frees it (idempotent).
+
+    The arrays are kept referenced here so their memory outlives the row.
+    """
+
+    def __init__(self, row: int, arrays: tuple):
+        self.row = row
+        self._arrays = arrays
+        self.closed = False
+
+    def close(self):
+        global _active
+        with _lock:
+            if self.closed:
+                return
+            _TABLE[self.row, :] = 0
+            self.closed = True
+            _active -= 1
+            if _active == 0:
+                _uninstall()
+
+
+def check_available() -> None:
+    """Raise if a callback other than ours is installed (before compiling anything: MuJoCo's
+    compiler runs passive forces, and fails inside a foreign Python callback)."""
+    current = mujoco.get_mjcb_passive()
+    if current is not None and not (_callback is not None and current is _callback.ctypes):
+        raise PassiveCallbackError(
+            f"another passive callback is installed ({current!r}); uuv_mujoco needs mjcb_passive for "
+            "itself: remove it with mujoco.set_mjcb_passive(None) first"
+        )
+
+
+def _install():
+    cb = _native()
+    check_available()
+    mujoco.set_mjcb_passive(cb.ctypes)
+
+
+def _uninstall():
+    mujoco.set_mjcb_passive(None)
+
+
+def register(data: mujoco.MjData, params: np.ndarray, status: np.ndarray) -> Registration:
+    """Enter ``data`` in the table and make sure the global callback is installed.
+
+    ``params`` (float64, N_PARAMS) and ``status`` (float64, 2) belong to the caller, who must
+    keep them alive and may change ``params`` between steps (for example the current).
+    """
+    global _active
+    if params.dtype != np.float64 or params.shape != (N_PARAMS,) or not params.flags.c_contiguous:
+        raise ValueError("params must be a contiguous float64 array of N_PARAMS entries")
+    if status.dtype != np.float64 or status.shape != (2,):
+        raise ValueError("status must be a float64 array of 2 entries")
+    arrays = (data.qpos, data.qvel, data.ctrl, data.qfrc_passive, data.qfrc_fluid, params, status)
+    with _lock:
+        free = np.flatnonzero(_TABLE[:, 0] == 0)
+        if free.size == 0:
+            raise PassiveCallbackError(f"at most {MAX_PLANTS} plants can be open in one process")
+        row = int(free[0])
+        if _active == 0:
+            _install()
+        _TABLE[row, 1:] = [a.ctypes.data for a in arrays]
+        _TABLE[row, 0] = data._address  # written last: the row becomes live only when complete
+        _active += 1
+    return Registration(row, (data,) + arrays)
+
+
+def installed() -> bool:
+    """Whether uuv_mujoco's callback is the one MuJoCo will call."""
+    return _callback is not None and mujoco.get_mjcb_passive() is _callback.ctypes
