@@ -1,0 +1,128 @@
+"""The controller (7)-(31) against its own mathematics: regressors, (27) and (38)."""
+
+import numpy as np
+import pytest
+
+from uuv_mujoco.paper.controller import (
+    Controller,
+    Gains,
+    Rho1Box,
+    Rho1Published,
+    Rho2Box,
+    Rho2Published,
+    theta2,
+)
+from uuv_mujoco.paper.dynamics import vector_field
+from uuv_mujoco.paper.kinematics import quat_from_rotvec, rotation, skew
+from uuv_mujoco.paper.theorem import lyapunov_V, lyapunov_Vdot_eq38
+from uuv_mujoco.paper.trajectory import Helix, SoftStart
+from uuv_mujoco.paper.vehicle import damping_force
+from uuv_mujoco.plant.model_file import load_vehicle
+
+VEH = load_vehicle("bluerov2_heavy")
+TH1 = VEH.theta1
+TH2 = theta2(VEH.J, VEH.g, TH1)
+
+rng = np.random.default_rng(38)
+
+
+def _states(n):
+    out = []
+    for _ in range(n):
+        t = rng.uniform(0.5, 40.0)
+        x = np.concatenate(
+            [rng.uniform(-10, 25, 3), quat_from_rotvec(rng.normal(size=3)), rng.normal(0, 0.8, 3),
+             rng.normal(0, 0.5, 3)]
+        )
+        out.append((t, x))
+    return out
+
+
+def _controllers():
+    gains_practical = Gains(kr=10.0, kz=10.0, alpha=5.0, delta1=1.0, sigma=0.01, eps1=1.0, eps2=1.0)
+    lo1, hi1 = 0.1 * TH1, 5.0 * TH1
+    lo2, hi2 = np.minimum(0.1 * TH2, 5 * TH2), np.maximum(0.1 * TH2, 5 * TH2)
+    th1h, th2h = 0.5 * TH1, 0.5 * TH2
+    return {
+        "paper": Controller(VEH.M, Gains.paper(), th1h, th2h, Rho1Published(A=float(np.max(5 * TH1))),
+                            Rho2Published(C=float(np.max(5 * TH2))), SoftStart()),
+        "box": Controller(VEH.M, gains_practical, th1h, th2h, Rho1Box.for_box(th1h, lo1, hi1),
+                          Rho2Box.for_box(th2h, lo2, hi2), Helix()),
+    }
+
+
+CONTROLLERS = _controllers()
+STATES = _states(8)
+
+
+def closed_loop(ctrl):
+    def f(t, x):
+        u1, u2 = ctrl(t, x[0:3], x[3:7], x[7:10], x[10:13])
+        return vector_field(VEH, x, u1, u2)
+
+    return f
+
+
+@pytest.mark.parametrize("t, x", STATES)
+def test_Y1_theta1_is_h_of_v_times_v_eq13(t, x):
+    c = CONTROLLERS["box"]
+    terms = c.terms(t, x[0:3], x[3:7], x[7:10], x[10:13])
+    np.testing.assert_allclose(terms.Y1 @ TH1, damping_force(VEH.h, x[7:10]), rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("t, x", STATES)
+def test_ubar1_dot_eq27_matches_finite_differences_along_the_true_vector_field(name, t, x):
+    c = CONTROLLERS[name]
+    f = closed_loop(c)
+    terms = c.terms(t, x[0:3], x[3:7], x[7:10], x[10:13])
+    exact = c.ubar1_dot(terms, TH1)
+    dx = f(t, x)
+    # central difference along the flow: O(h²) truncation, O(eps/h) rounding; h = 1e-6 s keeps
+    # both below 1e-8 relative for the magnitudes here
+    h = 1e-6
+
+    def ub(s):
+        y = x + s * dx
+        y[3:7] /= np.linalg.norm(y[3:7])
+        return c.terms(t + s, y[0:3], y[3:7], y[7:10], y[10:13]).ubar1
+
+    fd = (ub(h) - ub(-h)) / (2 * h)
+    scale = np.linalg.norm(exact)
+    assert np.linalg.norm(fd - exact) <= 1e-6 * scale, (fd, exact)
+
+
+@pytest.mark.parametrize("t, x", STATES)
+def test_Y2_theta2_is_the_bracket_of_eq26(t, x):
+    c = CONTROLLERS["box"]
+    w = x[10:13]
+    terms = c.terms(t, x[0:3], x[3:7], x[7:10], w)
+    J = VEH.J
+    ubar1_dot = c.ubar1_dot(terms, TH1)
+    Bz = np.diag([0.0, 1.0, 1.0])
+    expected = -skew(w) @ (J * w) - damping_force(VEH.g, w) - J * (Bz @ ubar1_dot)
+    np.testing.assert_allclose(terms.Y2 @ TH2, expected, rtol=1e-11, atol=1e-9 * np.linalg.norm(expected))
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("t, x", STATES)
+def test_lyapunov_derivative_matches_eq38(name, t, x):
+    """V̇ by central differences along the closed-loop vector field equals the right side of
+    (38) at every state: the strongest single check of (18), (21), (27), (28), (31)."""
+    c = CONTROLLERS[name]
+    f = closed_loop(c)
+    dx = f(t, x)
+
+    def V(s):
+        y = x + s * dx
+        return lyapunov_V(c.terms(t + s, y[0:3], y[3:7], y[7:10], y[10:13]), VEH.J)
+
+    h = 1e-6
+    fd = (V(h) - V(-h)) / (2 * h)
+    terms = c.terms(t, x[0:3], x[3:7], x[7:10], x[10:13])
+    R = rotation(x[3:7])
+    rhs = lyapunov_Vdot_eq38(terms, c.gains, VEH.M, R.T @ c.trajectory(t).dpd, TH1, TH2, c.theta1_hat,
+                             c.theta2_hat)
+    # relative to the largest term of (38): V̇ is a sum of terms that nearly cancel
+    scale = abs(c.gains.kr * terms.r @ terms.r) + abs(c.gains.kz * terms.z @ terms.z) + abs(rhs)
+    assert abs(fd - rhs) <= 1e-7 * scale, (fd, rhs, scale)

@@ -1,0 +1,351 @@
+"""The robust position-tracking controller, eqs. (7)-(31), with constant estimates.
+
+Pure numpy, the reference implementation. It knows M and only the constant estimates θ̂1, θ̂2
+(never the true h, g or J).
+
+=========  ====================  ==========  ===================================================
+symbol     code name             unit        frame / meaning
+=========  ====================  ==========  ===================================================
+e_p        ``ep``                m           B: Rᵀ(p − p_d), eq. (7)
+e_v        ``ev``                kg m/s      B: M v − Rᵀṗ_d, eq. (9)
+r          ``r``                 kg m/s *    B: e_v + α e_p + δ, eq. (11)
+δ          ``delta``             --          [δ1, 0, 0]ᵀ
+B_μ        ``bmu_inv`` (inverse) --          eq. (17)
+ū1         ``ubar1``             (3,)        auxiliary input, eq. (21)
+u1         ``u1``                N           eq. (18): ū1[0] + ω1
+z          ``z``                 rad/s       ω − B_z ū1, eq. (20)
+Y1, θ̂1     ``Y1``, ``theta1_hat`` (3,6),(6,)  eq. (13)
+φa, φb     ``phi_a``, ``phi_b``  (3,),(3,6)  ū̇1 = B_μ⁻¹(φa + φb θ1), eq. (27)
+Y2, θ̂2     ``Y2``, ``theta2_hat`` (3,23),(23,) eq. (28); θ2 layout in :func:`theta2`
+ρ1, ρ2     ``rho1``, ``rho2``    --          bounding functions, (14), (29), (51)
+‖·‖_s,_m   ``norm_s``, ``norm_m``            eq. (22)
+u2         ``u2``                N m         B: eq. (31) with B2 = I₃
+=========  ====================  ==========  ===================================================
+
+(*) The paper adds quantities of different units (M v and e_p in r); the gains carry the units.
+
+The equations are implemented as printed except where the printed form is inconsistent
+(README, "The paper's printed inconsistencies"): (10) is used with −h(v)v, as in (12).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import rotation
+from .trajectory import TrajectorySample
+from .vehicle import Y1 as regressor_Y1
+
+__all__ = [
+    "Gains",
+    "Rho1Published",
+    "Rho1Box",
+    "Rho2Published",
+    "Rho2Box",
+    "theta2",
+    "Controller",
+    "ControlTerms",
+    "GainError",
+    "N_THETA2",
+]
+
+N_THETA2 = 23
+
+
+class GainError(ValueError):
+    """A gain or bounding constant violates the paper's conditions."""
+
+
+@dataclass(frozen=True)
+class Gains:
+    """k_r, k_z, α, δ1, σ, ε1, ε2 of (11), (21), (22), (31): all positive.
+
+    Section V's values (50): k_r = k_z = 10, α = 150, δ1 = 0.1, σ = 0.01, ε1 = ε2 = 1.
+    """
+
+    kr: float
+    kz: float
+    alpha: float
+    delta1: float
+    sigma: float
+    eps1: float
+    eps2: float
+
+    def __post_init__(self):
+        for name in ("kr", "kz", "alpha", "delta1", "sigma", "eps1", "eps2"):
+            val = float(getattr(self, name))
+            if not (np.isfinite(val) and val > 0.0):
+                raise GainError(f"gain {name} must be a positive number (the paper requires it), got {val!r}")
+            object.__setattr__(self, name, val)
+
+    @classmethod
+    def paper(cls) -> Gains:
+        """Eq. (50)."""
+        return cls(kr=10.0, kz=10.0, alpha=150.0, delta1=0.1, sigma=0.01, eps1=1.0, eps2=1.0)
+
+
+@dataclass(frozen=True)
+class Rho1Published:
+    """ρ1(x) = √(A(x² + x⁴) + B), eq. (51), with A = max θ̄1, B = 0.1 as in (52)."""
+
+    A: float
+    B: float = 0.1
+
+    def __post_init__(self):
+        if not (self.A >= 0.0 and self.B > 0.0):
+            raise GainError(f"rho1 needs A >= 0 and B > 0, got A = {self.A}, B = {self.B}")
+
+    def value_and_slope(self, x: float) -> tuple[float, float]:
+        val = np.sqrt(self.A * (x * x + x**4) + self.B)
+        return val, self.A * (2.0 * x + 4.0 * x**3) / (2.0 * val)
+
+
+@dataclass(frozen=True)
+class Rho1Box:
+    """ρ1(x) = √((a x + b x²)² + B): satisfies (14) by construction for θ1 in a box.
+
+    With |θ̃1| ≤ Δ entrywise, ‖Y1θ̃1‖ ≤ a‖v‖ + b‖v‖², a = max of Δ over the linear
+    coefficients (h1, h3, h5), b = max over the quadratic ones (h2, h4, h6).
+    """
+
+    a: float
+    b: float
+    B: float = 1e-6
+
+    def __post_init__(self):
+        if not (self.a >= 0.0 and self.b >= 0.0 and self.B > 0.0):
+            raise GainError(f"rho1 box bound needs a, b >= 0 and B > 0, got {self.a}, {self.b}, {self.B}")
+
+    @classmethod
+    def for_box(cls, theta1_hat, lo, hi, B: float = 1e-6) -> Rho1Box:
+        d = np.maximum(np.abs(np.asarray(theta1_hat) - lo), np.abs(np.asarray(theta1_hat) - hi))
+        return cls(a=float(d[0::2].max()), b=float(d[1::2].max()), B=B)
+
+    def value_and_slope(self, x: float) -> tuple[float, float]:
+        s = self.a * x + self.b * x * x
+        val = np.sqrt(s * s + self.B)
+        return val, s * (self.a + 2.0 * self.b * x) / val
+
+
+@dataclass(frozen=True)
+class Rho2Published:
+    """ρ2 = √(C ‖Y2 φ‖²), φ = [1 … 1]ᵀ, eq. (51), with C = max θ̄2 (52)."""
+
+    C: float
+
+    def __post_init__(self):
+        if not self.C >= 0.0:
+            raise GainError(f"rho2 needs C >= 0, got {self.C}")
+
+    def value(self, Y2: np.ndarray) -> float:
+        return float(np.sqrt(self.C) * np.linalg.norm(Y2.sum(axis=1)))
+
+
+@dataclass(frozen=True)
+class Rho2Box:
+    """ρ2 = Σ_j Δ2_j ‖Y2[:, j]‖ ≥ ‖Y2 θ̃2‖ whenever |θ̃2_j| ≤ Δ2_j: (29) by construction."""
+
+    delta2: tuple
+
+    def __post_init__(self):
+        d = np.asarray(self.delta2, float)
+        if d.shape != (N_THETA2,) or np.any(d < 0):
+            raise GainError(f"rho2 box bound needs {N_THETA2} non-negative widths")
+
+    @classmethod
+    def for_box(cls, theta2_hat, lo, hi) -> Rho2Box:
+        d = np.maximum(np.abs(np.asarray(theta2_hat) - lo), np.abs(np.asarray(theta2_hat) - hi))
+        return cls(tuple(float(x) for x in d))
+
+    def value(self, Y2: np.ndarray) -> float:
+        return float(np.asarray(self.delta2) @ np.linalg.norm(Y2, axis=0))
+
+
+def theta2(J, g, theta1) -> np.ndarray:
+    """θ2 of (28), 23 entries: [J1, J2, J3, g1..g6, J2, J2·θ1 (6), J3, J3·θ1 (6)].
+
+    J1..J3 come from −S(ω)Jω, g1..g6 from −g(ω)ω, the rest from −J B_z ū̇1 with (27).
+    """
+    J = np.asarray(J, float)
+    th1 = np.asarray(theta1, float)
+    return np.concatenate([J, np.asarray(g, float), [J[1]], J[1] * th1, [J[2]], J[2] * th1])
+
+
+def norm_s(y, sigma):
+    """‖y‖_s = √(yᵀy + σ), eq. (22)."""
+    return np.sqrt(y @ y + sigma)
+
+
+def norm_m(y, sigma):
+    """‖y‖_m = √(yᵀy + σ) − √σ, eq. (22)."""
+    return np.sqrt(y @ y + sigma) - np.sqrt(sigma)
+
+
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@dataclass(frozen=True)
+class ControlTerms:
+    """Every signal of one evaluation (for monitors, recordings and tests)."""
+
+    ep: np.ndarray
+    ev: np.ndarray
+    r: np.ndarray
+    ubar1: np.ndarray
+    z: np.ndarray
+    Y1: np.ndarray
+    phi_a: np.ndarray
+    phi_b: np.ndarray
+    Y2: np.ndarray
+    rho1_s: float
+    rho1_m: float
+    rho2: float
+    u1: float
+    u2: np.ndarray
+
+
+class Controller:
+    """Eqs. (7)-(31). Call ``controller(t, p, q, v, w)`` for (u1, u2), or ``terms(...)``.
+
+    Parameters
+    ----------
+    M
+        Diagonal of M (kg), known to the controller.
+    gains
+        :class:`Gains`.
+    theta1_hat, theta2_hat
+        Constant estimates (6 and 23 entries).
+    rho1, rho2
+        Bounding functions: :class:`Rho1Published`/:class:`Rho1Box`, and
+        :class:`Rho2Published`/:class:`Rho2Box`.
+    trajectory
+        A callable t -> :class:`~uuv_mujoco.paper.trajectory.TrajectorySample`.
+    """
+
+    def __init__(self, M, gains: Gains, theta1_hat, theta2_hat, rho1, rho2, trajectory):
+        self.M = np.array(M, float)
+        if self.M.shape != (3,) or np.any(self.M <= 0):
+            raise GainError(f"M must be 3 positive masses, got {self.M.tolist()}")
+        self.gains = gains
+        self.theta1_hat = np.array(theta1_hat, float)
+        self.theta2_hat = np.array(theta2_hat, float)
+        if self.theta1_hat.shape != (6,) or self.theta2_hat.shape != (N_THETA2,):
+            raise GainError("theta1_hat must have 6 entries and theta2_hat 23")
+        self.rho1 = rho1
+        self.rho2 = rho2
+        self.trajectory = trajectory
+
+    def __call__(self, t, p, q, v, w) -> tuple[float, np.ndarray]:
+        terms = self.terms(t, p, q, v, w)
+        return terms.u1, terms.u2
+
+    def _bmu_inv(self, x):
+        """B_μ⁻¹ x = [x1, −x3/δ1, x2/δ1] (17)."""
+        d = self.gains.delta1
+        return np.array([x[0], -x[2] / d, x[1] / d])
+
+    def terms(self, t, p, q, v, w, sample: TrajectorySample | None = None) -> ControlTerms:
+        G = self.gains
+        M = self.M
+        Mi = 1.0 / M
+        alpha, sigma = G.alpha, G.sigma
+        sq = np.sqrt(sigma)
+        traj = sample if sample is not None else self.trajectory(t)
+        R = rotation(np.asarray(q, float))
+        Rt = R.T
+        p = np.asarray(p, float)
+        v = np.asarray(v, float)
+        w = np.asarray(w, float)
+        delta = np.array([G.delta1, 0.0, 0.0])
+        # errors (7), (9), (11)
+        ep = Rt @ (p - traj.pd)
+        a1 = Rt @ traj.dpd
+        a2 = Rt @ traj.ddpd
+        a3 = Rt @ traj.dddpd
+        ev = M * v - a1
+        r = ev + alpha * ep + delta
+        Y1 = regressor_Y1(v)
+        th1 = self.theta1_hat
+        # bounding-function arguments (22)
+        nvs = norm_s(v, sigma)
+        nvm = nvs - sq
+        nrs = norm_s(r, sigma)
+        nrm = nrs - sq
+        rho1_s, drho1_s = self.rho1.value_and_slope(nvs)
+        rho1_m, drho1_m = self.rho1.value_and_slope(nvm)
+        N = rho1_s * rho1_s
+        Dn = rho1_m * nrm + G.eps1
+        # the bracket of (21): X, so that ū1 = B_μ⁻¹ X
+        X = -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi * ep + Y1 @ th1 - G.kr * r - N * r / Dn
+        ubar1 = self._bmu_inv(X)
+        u1 = ubar1[0] + w[0]  # (18)
+        z = np.array([w[0], w[1] - ubar1[1], w[2] - ubar1[2]])  # (20)
+
+        # Time derivative of X along the dynamics: linear in v̇, no ω̇ (27).
+        dep = -_cross(w, ep) + v - a1
+        da1 = -_cross(w, a1) + a2
+        da2 = -_cross(w, a2) + a3
+        slope_h = th1[0::2] + 2.0 * th1[1::2] * np.abs(v)  # d(Y1 θ̂1)/dv, diagonal
+
+        def dX(vdot):
+            dev = M * vdot - da1
+            dr = dev + alpha * dep
+            ds = (v @ vdot) / nvs  # (25): d‖v‖_s/dt = d‖v‖_m/dt
+            dnr = (r @ dr) / nrs
+            dN = 2.0 * rho1_s * drho1_s * ds
+            dDn = drho1_m * ds * nrm + rho1_m * dnr
+            return (
+                -alpha * Mi * dev
+                + da2
+                - alpha * (Mi - 1.0) * da1
+                - Mi * dep
+                + slope_h * vdot
+                - G.kr * dr
+                - (dN * r + N * dr) / Dn
+                + N * r * dDn / (Dn * Dn)
+            )
+
+        # v̇ = a0 − M⁻¹ Y1 θ1 with a0 = M⁻¹(−S(ω)Mv + B1 u1), from (5)
+        a0 = -_cross(w, M * v) * Mi
+        a0[0] += u1 * Mi[0]
+        x0 = dX(np.zeros(3))
+        L = np.column_stack([dX(e) - x0 for e in np.eye(3)])
+        phi_a = x0 + L @ a0
+        phi_b = L @ (-(Mi[:, None] * Y1))
+
+        # Y2 of (28): Y2 θ2 = −S(ω)Jω − g(ω)ω − J B_z ū̇1
+        d1 = G.delta1
+        Y2 = np.zeros((3, N_THETA2))
+        w1, w2, w3 = w
+        Y2[:, 0] = [0.0, -w3 * w1, w1 * w2]
+        Y2[:, 1] = [w2 * w3, 0.0, -w1 * w2]
+        Y2[:, 2] = [-w2 * w3, w3 * w1, 0.0]
+        for i in range(3):
+            Y2[i, 3 + 2 * i] = -w[i]
+            Y2[i, 4 + 2 * i] = -abs(w[i]) * w[i]
+        Y2[1, 9] = phi_a[2] / d1
+        Y2[1, 10:16] = phi_b[2] / d1
+        Y2[2, 16] = -phi_a[1] / d1
+        Y2[2, 17:23] = -phi_b[1] / d1
+
+        rho2 = self.rho2.value(Y2)
+        nzm = norm_m(z, sigma)
+        bmu_t_r = np.array([r[0], -d1 * r[2], d1 * r[1]])  # B_μᵀ r
+        u2 = (
+            _cross(v, M * v)
+            - Y2 @ self.theta2_hat
+            - G.kz * z
+            - bmu_t_r
+            - rho2 * rho2 * z / (rho2 * nzm + G.eps2)
+        )  # (31)
+        return ControlTerms(
+            ep=ep, ev=ev, r=r, ubar1=ubar1, z=z, Y1=Y1, phi_a=phi_a, phi_b=phi_b, Y2=Y2,
+            rho1_s=float(rho1_s), rho1_m=float(rho1_m), rho2=rho2, u1=float(u1), u2=u2,
+        )
+
+    def ubar1_dot(self, terms: ControlTerms, theta1) -> np.ndarray:
+        """ū̇1 = B_μ⁻¹(φa + φb θ1), eq. (27), for a given (true) θ1."""
+        return self._bmu_inv(terms.phi_a + terms.phi_b @ np.asarray(theta1, float))
