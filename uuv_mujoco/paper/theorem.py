@@ -19,9 +19,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller import ControlTerms, Gains, norm_m
+from .controller import ControlTerms, GainError, Gains, norm_m
 
-__all__ = ["lyapunov_V", "lyapunov_Vdot_eq38", "mismatch_margins"]
+__all__ = [
+    "lyapunov_V",
+    "lyapunov_Vdot_eq38",
+    "mismatch_margins",
+    "soft_start_speed_bound",
+    "theorem1_constants",
+    "lyapunov_bound",
+]
 
 
 def lyapunov_V(terms: ControlTerms, J) -> float:
@@ -64,3 +71,68 @@ def mismatch_margins(terms: ControlTerms, theta1, theta2, theta1_hat, theta2_hat
     m1 = terms.rho1_m - np.linalg.norm(terms.Y1 @ (np.asarray(theta1_hat) - np.asarray(theta1)))
     m2 = terms.rho2 - np.linalg.norm(terms.Y2 @ (np.asarray(theta2) - np.asarray(theta2_hat)))
     return float(m1), float(m2)
+
+
+# --------------------------------------------------------------------------------------------
+# Theorem 1's constants and bound, stated consistently (README, printed inconsistencies):
+# (39) with Young's inequality gives −(α λmin(M⁻¹) − ε3/2)‖e_p‖² and η0²/(2ε3); then (41),
+# α > ε3/(2 λmin(M⁻¹)), makes λ3 > 0; (42) gives V(t) ≤ V(0)e^{−ct} + (ε/c)(1 − e^{−ct}),
+# c = λ3/λ2, and ‖e_p‖ ≤ √(2V) since ½‖e_p‖² ≤ V.
+
+
+def soft_start_speed_bound(traj) -> float:
+    """sup_t ‖ṗ_d‖ for (48): each axis peaks at s³ = 2/(3k) with 3ak s² e^{−ks³}; the norm of
+    the per-axis peaks bounds the norm (the peaks need not coincide, so this is an upper bound)."""
+    s = (2.0 / (3.0 * traj.k)) ** (1.0 / 3.0)
+    peak = 3.0 * np.abs(np.asarray(traj.amplitude, float)) * traj.k * s * s * np.exp(-traj.k * s**3)
+    return float(np.linalg.norm(peak))
+
+
+def theorem1_constants(gains: Gains, M, J, speed_bound: float, eps3: float | None = None) -> dict:
+    """λ1, λ2 (37), η0 (40), ε3, λ3 and ε (42), c = λ3/λ2, and the ultimate bound on ‖e_p‖.
+
+    ``speed_bound`` bounds ‖ṗ_d(t)‖ for all t. η0 is taken as ‖M⁻¹δ‖ + max|1/m_i − 1|·speed_bound
+    (R is orthogonal), which satisfies (40) with "≥"; the strict inequality of (40) is only
+    needed for a strict bound. If ``eps3`` is None it is chosen in (0, 2αλmin(M⁻¹)) to minimise
+    the ultimate bound ε/c on V. Raises GainError if (41) fails for a given ``eps3``.
+    """
+    M = np.asarray(M, float)
+    J = np.asarray(J, float)
+    mu = float(np.min(1.0 / M))  # λmin(M⁻¹)
+    lam1 = min(0.5, 0.5 * float(J.min()))
+    lam2 = max(0.5, 0.5 * float(J.max()))
+    eta0 = gains.delta1 / M[0] + float(np.max(np.abs(1.0 / M - 1.0))) * speed_bound
+    top = 2.0 * gains.alpha * mu  # (41): ε3 < 2αλmin(M⁻¹)
+
+    def consts(e3):
+        lam3 = min(gains.kr, gains.kz, gains.alpha * mu - 0.5 * e3)
+        eps = gains.eps1 + gains.eps2 + eta0**2 / (2.0 * e3)
+        return lam3, eps
+
+    if eps3 is None:
+        grid = top * np.linspace(1e-4, 1.0 - 1e-4, 20001)
+        vals = [consts(e)[1] * lam2 / consts(e)[0] for e in grid]
+        eps3 = float(grid[int(np.argmin(vals))])
+    elif not (0.0 < eps3 < top):
+        raise GainError(
+            f"condition (41) fails: α = {gains.alpha} needs ε3 < 2αλmin(M⁻¹) = {top:.6g}, got ε3 = {eps3}"
+        )
+    lam3, eps = consts(eps3)
+    c = lam3 / lam2
+    return {
+        "lambda1": lam1,
+        "lambda2": lam2,
+        "lambda3": lam3,
+        "eta0": eta0,
+        "eps3": eps3,
+        "eps": eps,
+        "c": c,
+        "ultimate_V": eps / c,
+        "ultimate_ep_m": float(np.sqrt(2.0 * eps / c)),
+    }
+
+
+def lyapunov_bound(t, V0: float, c: float, eps: float):
+    """V(0)e^{−ct} + (ε/c)(1 − e^{−ct}), from (42) by the comparison lemma."""
+    decay = np.exp(-c * np.asarray(t, float))
+    return V0 * decay + (eps / c) * (1.0 - decay)
