@@ -70,24 +70,23 @@ def _voidptr_to_int(typingctx, ptr):
     return sig, codegen
 
 
-@intrinsic
-def _int_to_f64ptr(typingctx, addr):
-    sig = types.CPointer(types.float64)(addr)
+def _int_to_ptr(dtype):
+    """An intrinsic that reinterprets an int64 address as a pointer to ``dtype``."""
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    @intrinsic
+    def cast(typingctx, addr):
+        sig = types.CPointer(dtype)(addr)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(dtype)))
+
+        return sig, codegen
+
+    return cast
 
 
-@intrinsic
-def _int_to_i64ptr(typingctx, addr):
-    sig = types.CPointer(types.int64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-
-    return sig, codegen
+_int_to_f64ptr = _int_to_ptr(types.float64)
+_int_to_i64ptr = _int_to_ptr(types.int64)
 
 
 _NC = len(_COLS)
