@@ -15,12 +15,11 @@ GAINS = Gains(kr=10.0, kz=10.0, alpha=5.0, delta1=1.0, sigma=0.01, eps1=1.0, eps
 def test_speed_bound_bounds_the_sampled_speed_of_eq48():
     traj = SoftStart()
     t = np.linspace(0.0, 80.0, 80001)
-    speeds = np.array([np.linalg.norm(traj(ti).dpd) for ti in t])
+    dpd = np.array([traj(ti).dpd for ti in t])
     bound = soft_start_speed_bound(traj)
-    assert speeds.max() <= bound
+    assert np.linalg.norm(dpd, axis=1).max() <= bound
     # each axis reaches its analytic peak: the per-axis value is attained, not loose
-    per_axis = np.array([max(abs(traj(ti).dpd[0]) for ti in t[:8001])])
-    assert per_axis[0] == pytest.approx(bound / np.sqrt(3.0), rel=1e-6)
+    assert np.abs(dpd[:, 0]).max() == pytest.approx(bound / np.sqrt(3.0), rel=1e-6)
 
 
 def test_constants_satisfy_the_theorem_relations():

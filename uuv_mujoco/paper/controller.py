@@ -45,6 +45,7 @@ __all__ = [
     "Rho2Published",
     "Rho2Box",
     "theta2",
+    "box_widths",
     "Controller",
     "ControlTerms",
     "GainError",
@@ -86,6 +87,12 @@ class Gains:
         return cls(kr=10.0, kz=10.0, alpha=150.0, delta1=0.1, sigma=0.01, eps1=1.0, eps2=1.0)
 
 
+def box_widths(theta_hat, lo, hi) -> np.ndarray:
+    """Δ with |θ̃_j| ≤ Δ_j for every θ in the box [lo, hi]: the larger distance from θ̂ to an end."""
+    theta_hat = np.asarray(theta_hat, float)
+    return np.maximum(np.abs(theta_hat - np.asarray(lo, float)), np.abs(theta_hat - np.asarray(hi, float)))
+
+
 @dataclass(frozen=True)
 class Rho1Published:
     """ρ1(x) = √(A(x² + x⁴) + B), eq. (51), with A = max θ̄1, B = 0.1 as in (52)."""
@@ -120,7 +127,7 @@ class Rho1Box:
 
     @classmethod
     def for_box(cls, theta1_hat, lo, hi, B: float = 1e-6) -> Rho1Box:
-        d = np.maximum(np.abs(np.asarray(theta1_hat) - lo), np.abs(np.asarray(theta1_hat) - hi))
+        d = box_widths(theta1_hat, lo, hi)
         return cls(a=float(d[0::2].max()), b=float(d[1::2].max()), B=B)
 
     def value_and_slope(self, x: float) -> tuple[float, float]:
@@ -156,8 +163,7 @@ class Rho2Box:
 
     @classmethod
     def for_box(cls, theta2_hat, lo, hi) -> Rho2Box:
-        d = np.maximum(np.abs(np.asarray(theta2_hat) - lo), np.abs(np.asarray(theta2_hat) - hi))
-        return cls(tuple(float(x) for x in d))
+        return cls(tuple(float(x) for x in box_widths(theta2_hat, lo, hi)))
 
     def value(self, Y2: np.ndarray) -> float:
         return float(np.asarray(self.delta2) @ np.linalg.norm(Y2, axis=0))

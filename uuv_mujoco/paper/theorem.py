@@ -105,19 +105,20 @@ def theorem1_constants(gains: Gains, M, J, speed_bound: float, eps3: float | Non
     top = 2.0 * gains.alpha * mu  # (41): ε3 < 2αλmin(M⁻¹)
 
     def consts(e3):
-        lam3 = min(gains.kr, gains.kz, gains.alpha * mu - 0.5 * e3)
+        """λ3 and ε of (42) for ε3 (a number or an array of candidates)."""
+        lam3 = np.minimum(min(gains.kr, gains.kz), gains.alpha * mu - 0.5 * e3)
         eps = gains.eps1 + gains.eps2 + eta0**2 / (2.0 * e3)
         return lam3, eps
 
     if eps3 is None:
         grid = top * np.linspace(1e-4, 1.0 - 1e-4, 20001)
-        vals = [consts(e)[1] * lam2 / consts(e)[0] for e in grid]
-        eps3 = float(grid[int(np.argmin(vals))])
+        lam3_grid, eps_grid = consts(grid)
+        eps3 = float(grid[int(np.argmin(eps_grid * lam2 / lam3_grid))])
     elif not (0.0 < eps3 < top):
         raise GainError(
             f"condition (41) fails: α = {gains.alpha} needs ε3 < 2αλmin(M⁻¹) = {top:.6g}, got ε3 = {eps3}"
         )
-    lam3, eps = consts(eps3)
+    lam3, eps = (float(x) for x in consts(eps3))
     c = lam3 / lam2
     return {
         "lambda1": lam1,
