@@ -112,11 +112,163 @@ def test_a_killed_run_leaves_no_final_file_and_a_readable_partial(tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     assert rows > 0, "no rows reached the partial file within 120 s"
-    assert not (out / "run.rrd").exists()
+    # the writer process outlives the killed run: it sees its input end and closes the
+    # partial file with rerun's footer, under the partial name
+    deadline = time.time() + 60
     back = read_recording(partial)
-    assert back["complete"] is False  # the writer never closed it
+    while not back["complete"] and time.time() < deadline:
+        time.sleep(0.2)
+        back = read_recording(partial)
+    assert back["complete"], "the writer did not close the partial file within 60 s of the kill"
+    assert not (out / "run.rrd").exists()
     assert len(back["series"]["/timeseries/u1_N"]["time"]) >= rows
     assert back["properties"]["run"]["scenario"] == "default"
+
+
+def _wait_for_rows(path, timeout_s=30.0):
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        if path.exists():
+            try:
+                n = len(read_recording(path)["series"].get("/timeseries/u1_N", {}).get("time", []))
+            except Exception:  # noqa: BLE001 - the file is being written
+                n = 0
+            if n:
+                return n
+        time.sleep(0.1)
+    return 0
+
+
+def test_a_killed_writer_is_reported_and_its_partial_file_stays_readable(tmp_path):
+    sc = DEFAULT.replace(duration=12.0)
+    path = tmp_path / "run.rrd"
+    desired = np.zeros((2, 3))
+    rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), desired, flush_every_s=0.0)
+    res = run(sc, sink=rec, block_s=2.0)
+    assert _wait_for_rows(rec.partial) > 0
+    pid = rec._writer.proc.pid
+    os.kill(pid, signal.SIGKILL)
+    rec._writer.proc.wait()
+    with pytest.raises(RecordingError, match=f"writer \\(process {pid}\\) exited with code -9"):
+        rec.finish(res)
+    assert not path.exists()
+    back = read_recording(rec.partial)
+    assert back["complete"] is False  # killed before it could write the footer
+    assert 0 < len(back["series"]["/timeseries/u1_N"]["time"]) <= len(res.t)
+
+
+def test_an_aborted_run_keeps_its_rows_in_a_complete_partial_file(tmp_path):
+    sc = DEFAULT.replace(duration=12.0)
+    rec = RunRecorder(tmp_path / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)))
+
+    class Interrupted(Exception):
+        pass
+
+    class StopAfterTwoBlocks:
+        n = 0
+
+        def rows(self, *a):
+            rec.rows(*a)
+            self.n += 1
+            if self.n == 2:
+                raise Interrupted
+
+    with pytest.raises(Interrupted):
+        run(sc, sink=StopAfterTwoBlocks(), block_s=2.0)
+    kept = rec.abort()
+    assert kept == tmp_path / "run.partial.rrd" and not (tmp_path / "run.rrd").exists()
+    back = read_recording(kept)
+    assert back["complete"] and len(back["series"]["/timeseries/u1_N"]["time"]) == rec.rows_written == 400
+    with pytest.raises(RecordingError, match="already closed"):
+        rec.abort()
+
+
+def test_a_writer_error_is_reported_at_finish(tmp_path):
+    sc = DEFAULT.replace(duration=2.0)
+    folder = tmp_path / "gone"
+    folder.mkdir()
+    rec = RunRecorder(folder / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)))
+    res = run(sc, sink=rec)
+    _wait_for_rows(rec.partial)
+    for f in folder.iterdir():
+        f.unlink()
+    folder.rmdir()  # the rename to run.rrd cannot happen now
+    with pytest.raises(RecordingError, match="writer failed: FileNotFoundError"):
+        rec.finish(res)
+
+
+def test_writers_are_reused_one_recording_at_a_time(tmp_path):
+    sc = DEFAULT.replace(duration=1.0)
+    hull = hull_semi_axes(sc.vehicle)
+    a = RunRecorder(tmp_path / "a.rrd", sc, "mujoco", hull, np.zeros((2, 3)))
+    b = RunRecorder(tmp_path / "b.rrd", sc, "mujoco", hull, np.zeros((2, 3)))  # while a is open: its own
+    pa, pb = a._writer.proc.pid, b._writer.proc.pid
+    assert pa != pb
+    for rec in (a, b):
+        rec.finish(run(sc, sink=rec))
+    c = RunRecorder(tmp_path / "c.rrd", sc, "mujoco", hull, np.zeros((2, 3)))
+    assert c._writer.proc.pid in (pa, pb)  # an idle writer is taken, not a new one started
+    assert c.finish(run(sc, sink=c)) == tmp_path / "c.rrd"
+    for name in ("a", "b", "c"):
+        assert read_recording(tmp_path / f"{name}.rrd")["complete"]
+
+
+def test_columns_are_what_send_columns_sends(tmp_path):
+    """The writer's record batches against rerun's own send_columns, for the same rows: the
+    same entities, component names, Arrow types, rerun metadata and values."""
+    import pyarrow as pa
+    import rerun as rr
+    from rerun.chunk import RrdReader
+    from uuv_mujoco_viz._writer import _Columns
+
+    rng = np.random.default_rng(3)
+    n = 50
+    t = np.arange(n) * 0.01
+    p, q, v3 = rng.normal(size=(n, 3)), rng.normal(size=(n, 4)), rng.normal(size=(n, 3))
+    s4 = rng.normal(size=(n, 4))
+    ours, ref = tmp_path / "ours.rrd", tmp_path / "ref.rrd"
+    rec = rr.RecordingStream("test")
+    rec.save(ours)
+    cols = _Columns(t)
+    cols.add("/a", rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(p))
+    cols.add("/a", rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(q))
+    cols.add("/b", rr.Arrows3D.descriptor_vectors(), rr.components.Vector3DBatch(v3))
+    cols.scalars("/c", s4)
+    cols.scalars("/d", s4[:, 0])
+    cols.send(rec)
+    rec.disconnect()
+    rec = rr.RecordingStream("test")
+    rec.save(ref)
+    # integer nanoseconds, so that rerun's own seconds-to-ns conversion cannot round differently
+    idx = [rr.TimeColumn("time", duration=np.rint(t * 1e9).astype("timedelta64[ns]"))]
+    rec.send_columns("/a", indexes=idx, columns=rr.Transform3D.columns(translation=p, quaternion=q))
+    rec.send_columns("/b", indexes=idx, columns=rr.Arrows3D.columns(vectors=v3))
+    rec.send_columns("/c", indexes=idx, columns=rr.Scalars.columns(scalars=s4))
+    rec.send_columns("/d", indexes=idx, columns=rr.Scalars.columns(scalars=s4[:, 0]))
+    rec.disconnect()
+
+    def chunks(path):
+        out = {}
+        for ch in RrdReader(str(path)).stream():
+            b = ch.to_record_batch()
+            for f in b.schema:
+                if f.name == "rerun.controls.RowId":
+                    continue
+                meta = {k: v for k, v in (f.metadata or {}).items() if k.startswith(b"rerun:")}
+                out[(str(ch.entity_path), f.name)] = (meta, b.column(f.name))
+        return out
+
+    a, b = chunks(ours), chunks(ref)
+    a.pop(("/__properties", "RecordingInfo:start_time"))
+    b.pop(("/__properties", "RecordingInfo:start_time"))
+    assert sorted(a) == sorted(b)
+    for key in b:
+        meta_a, col_a = a[key]
+        meta_b, col_b = b[key]
+        assert meta_a == meta_b, key
+        # types equal up to the nullability of list items (rerun's own columns say "not null")
+        assert col_a.cast(col_b.type).equals(col_b), key
+        assert pa.types.is_list(col_a.type) or key[1] == "time", key
 
 
 def test_unwritable_output_is_refused_before_anything_runs(tmp_path, capsys):

@@ -1,12 +1,22 @@
 """Headless rerun recordings of closed-loop runs, written atomically, and read back into arrays.
 
-A :class:`RunRecorder` is the runner's sink: it checks at once that ``NAME.rrd`` can be
-written, opens ``NAME.partial.rrd`` when it first sends rows (after a second of wall time, or
-at the end of a shorter run), then sends the rows at most once a second with ``send_columns``
-(one call per entity) and flushes, so a run killed mid-way leaves a readable partial file.
-:meth:`RunRecorder.finish` adds the monitors, flushes and renames the partial file to
-``NAME.rrd`` (``os.replace``, atomic on one filesystem); a run that failed keeps its
-``.partial.rrd`` name. The blueprint is stored in the file.
+A :class:`RunRecorder` is the runner's sink. It checks at once that ``NAME.rrd`` can be
+written, then hands the rows to a **writer process** (:mod:`uuv_mujoco_viz._writer`) that
+does all of rerun's work on another core while the simulation goes on: it opens
+``NAME.partial.rrd`` with the blueprint and the static geometry, sends each batch of rows in
+columns (one Arrow record batch, which rerun splits into one chunk per entity as
+``send_columns`` would) and starts a flush to disk. The recorder sends what it holds about
+once a second of wall time, so a run killed mid-way leaves a readable partial file, and with
+the run's last row, which the writer then writes while the run computes its monitors.
+:meth:`RunRecorder.finish` sends the monitors and waits while the writer closes the file and
+renames it to ``NAME.rrd`` (``os.replace``, atomic on one filesystem); a run that failed
+keeps its ``.partial.rrd`` name. If the run's process dies, the writer sees its input end and
+closes the partial file with rerun's footer. The blueprint is stored in the file.
+
+A writer process needs most of a second to start (it imports rerun). Writers are kept for
+the next recording of the same process; :func:`start_writer` starts one ahead of time, which
+the command line does before it loads the scenario and builds the plant. This module itself
+imports neither rerun nor pyarrow (:func:`read_recording` imports them when called).
 
 Entities (units in the names; "body" = the paper's body frame, "world" = inertial):
 
@@ -34,23 +44,23 @@ Each time series holds several scalars per row; their names are in the entity's 
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
+import subprocess
+import sys
+import threading
 import time
 import warnings
 from dataclasses import asdict
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import rerun as rr
-import rerun.blueprint as rrb
-from rerun.chunk import RrdReader
 
 import uuv_mujoco
-from uuv_mujoco.paper.kinematics import to_body
 
-__all__ = ["RunRecorder", "RecordingError", "read_recording", "partial_path", "blueprint"]
+__all__ = ["RunRecorder", "RecordingError", "read_recording", "partial_path", "start_writer", "SERIES"]
 
 APP_ID = "uuv_mujoco"
 THRUST_SCALE = 0.01  # m of arrow per N
@@ -65,46 +75,19 @@ SERIES = {
     "lyapunov": ("V", "bound"),
     "margins": ("rho1_N", "rho2_Nm", "eq40_per_s", "bound"),
 }
+#: the longest wait for the writer's answer (a writer that is alive and busy is waited for)
+ANSWER_TIMEOUT_S = 600.0
+_F_SETPIPE_SZ = 1031  # Linux: let the pipe to the writer hold a 60 s run's rows without blocking
 
 
 class RecordingError(OSError):
-    """The recording cannot be written (the output folder is missing or not writable)."""
+    """The recording cannot be written (the output folder is missing or not writable, or the
+    writer process failed)."""
 
 
 def partial_path(path: Path) -> Path:
     path = Path(path)
     return path.with_name(path.name.removesuffix(".rrd") + ".partial.rrd")
-
-
-def blueprint(desired_path: np.ndarray | None = None) -> rrb.Blueprint:
-    """The stored layout: the 3-D view (its camera framing ``desired_path``) beside the series."""
-    ts = "/timeseries"
-    eye = None
-    if desired_path is not None and len(desired_path):
-        lo, hi = desired_path.min(axis=0), desired_path.max(axis=0)
-        centre = 0.5 * (lo + hi)
-        size = max(float(np.linalg.norm(hi - lo)), 1.0)
-        eye = rrb.EyeControls3D(position=centre + size * np.array([0.9, -1.1, 0.8]), look_target=centre,
-                                eye_up=[0.0, 0.0, 1.0])
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="vehicle, desired and actual paths", eye_controls=eye),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=f"{ts}/e_p_body_m", name="e_p (m, body)"),
-                rrb.TimeSeriesView(origin=f"{ts}/position_m", name="p and p_d (m)"),
-                rrb.Horizontal(
-                    rrb.TimeSeriesView(origin=f"{ts}/u1_N", name="u1 (N)"),
-                    rrb.TimeSeriesView(origin=f"{ts}/u2_Nm", name="u2 (N m, body)"),
-                ),
-                rrb.Horizontal(
-                    rrb.TimeSeriesView(origin=f"{ts}/lyapunov", name="V and Theorem 1's bound"),
-                    rrb.TimeSeriesView(origin=f"{ts}/margins", name="monitor margins (≥ 0 holds)"),
-                ),
-            ),
-            column_shares=[2, 3],
-        ),
-        collapse_panels=True,
-    )
 
 
 def _check_writable(path: Path) -> None:
@@ -115,9 +98,122 @@ def _check_writable(path: Path) -> None:
         raise RecordingError(f"cannot write the recording {path}: the folder {folder} is not writable")
 
 
+class _Writer:
+    """A writer process (``python -m uuv_mujoco_viz._writer``) and the two pipes to it."""
+
+    def __init__(self):
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        try:
+            import fcntl
+
+            fcntl.fcntl(to_w, _F_SETPIPE_SZ, 1 << 20)
+        except (ImportError, OSError):  # not Linux, or above the system's limit: the default size
+            pass
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([p for p in sys.path if p] + [env.get("PYTHONPATH", "")]).strip(os.pathsep)
+        try:
+            self.proc = subprocess.Popen([sys.executable, "-m", "uuv_mujoco_viz._writer", str(to_r), str(from_w)],
+                                         pass_fds=(to_r, from_w), stdin=subprocess.DEVNULL,
+                                         stdout=subprocess.DEVNULL, env=env)  # stdout: the run's own
+        finally:
+            os.close(to_r)
+            os.close(from_w)
+        self.outbox = Connection(to_w, readable=False)
+        self.inbox = Connection(from_r, writable=False)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def _gone(self) -> RecordingError:
+        code = self.proc.wait(timeout=5.0) if self.proc.poll() is None else self.proc.returncode
+        return RecordingError(f"the recording writer (process {self.proc.pid}) exited with code {code}")
+
+    def send(self, msg: tuple) -> None:
+        try:
+            self.outbox.send(msg)
+        except OSError:  # BrokenPipeError: it has exited
+            raise self._gone() from None
+
+    def answer(self, timeout_s: float = ANSWER_TIMEOUT_S):
+        deadline = time.monotonic() + timeout_s
+        while not self.inbox.poll(0.2):
+            if not self.alive():
+                raise self._gone()
+            if time.monotonic() > deadline:
+                self.close()
+                raise RecordingError(f"the recording writer (process {self.proc.pid}) did not answer within "
+                                     f"{timeout_s:g} s")
+        try:
+            kind, value = self.inbox.recv()
+        except (EOFError, OSError):
+            raise self._gone() from None
+        if kind != "ok":
+            raise RecordingError(f"the recording writer failed: {value}")
+        return value
+
+    def close(self, wait: bool = True) -> None:
+        """End its input (it closes any open recording and exits); ``wait`` for it to exit."""
+        for conn in (self.outbox, self.inbox):
+            conn.close()
+        if not wait:
+            return
+        try:
+            self.proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+_IDLE: list[_Writer] = []
+_LOCK = threading.Lock()
+
+
+def start_writer() -> None:
+    """Start a writer process now (it needs about a second for its imports), for the next
+    :class:`RunRecorder` of this process to use."""
+    with _LOCK:
+        if not any(w.alive() for w in _IDLE):
+            _IDLE.append(_Writer())
+
+
+def _take_writer() -> _Writer:
+    with _LOCK:
+        while _IDLE:
+            w = _IDLE.pop()
+            if w.alive():
+                return w
+    return _Writer()
+
+
+def _give_back(w: _Writer) -> None:
+    with _LOCK:
+        _IDLE.append(w)
+
+
+@atexit.register
+def _close_idle_writers() -> None:
+    """At exit: idle writers hold no recording; they exit when their input ends, unwaited for."""
+    with _LOCK:
+        while _IDLE:
+            _IDLE.pop().close(wait=False)
+
+
+def _properties(scenario, plant: str) -> dict:
+    """The run's metadata, stored as the recording's ``run`` property."""
+    return dict(
+        scenario=scenario.name, vehicle=scenario.vehicle, plant=plant,
+        law="continuous" if plant == "analytic" else scenario.form,
+        gains=json.dumps(asdict(scenario.gains)), estimate_fraction=float(scenario.estimate_fraction),
+        bounds=json.dumps(scenario.bounds), trajectory=repr(scenario.trajectory), duration_s=float(scenario.duration),
+        source=str(scenario.source), package_version=uuv_mujoco.__version__,
+    )
+
+
 class RunRecorder:
-    """Stream a run into ``path`` (see the module docstring). Use as the ``sink`` of
-    :func:`uuv_mujoco.closed_loop.run`, then call :meth:`finish` with the result."""
+    """Record a run into ``path`` (see the module docstring). Use as the ``sink`` of
+    :func:`uuv_mujoco.closed_loop.run`, then call :meth:`finish` with the result (or
+    :meth:`abort` if the run raised)."""
 
     def __init__(self, path: str | Path, scenario, plant: str, hull_semi_axes, desired_path: np.ndarray,
                  flush_every_s: float = 1.0):
@@ -126,114 +222,68 @@ class RunRecorder:
             raise RecordingError(f"a recording's name must end in .rrd, got {self.path}")
         _check_writable(self.path)
         self.partial = partial_path(self.path)
-        self._header = (scenario, plant, tuple(float(a) for a in hull_semi_axes), np.asarray(desired_path, float))
-        self.rec = None  # opened on the first send: a short run pays for rerun only once, at its end
-        self._paths: list[np.ndarray] = []
-        self._pending: list[tuple] = []
-        self.flush_every_s = flush_every_s
-        self._last_send = time.perf_counter()
         self.rows_written = 0
+        self.flush_every_s = float(flush_every_s)
+        self._held: list[tuple] = []
+        self._last_sent = time.perf_counter()
+        self._end_s = float(scenario.duration) - 0.5 * float(scenario.log_period)  # a completed run's last row
+        header = dict(
+            path=str(self.path), partial=str(self.partial), name=f"{scenario.name} on {plant}",
+            properties=_properties(scenario, plant), hull=tuple(float(a) for a in hull_semi_axes),
+            desired=np.asarray(desired_path, float),
+        )
+        self._writer = _take_writer()
+        self._writer.send(("open", header))
 
-    def _open(self) -> None:
-        """Open ``NAME.partial.rrd`` with the blueprint, the run's metadata and the static geometry."""
-        scenario, plant, hull, desired = self._header
-        rec = rr.RecordingStream(APP_ID)
-        rec.save(self.partial, default_blueprint=blueprint(desired))
-        rec.send_recording_name(f"{scenario.name} on {plant}")
-        rec.send_property("run", rr.AnyValues(
-            scenario=scenario.name, vehicle=scenario.vehicle, plant=plant,
-            law="continuous" if plant == "analytic" else scenario.form,
-            gains=json.dumps(asdict(scenario.gains)), estimate_fraction=scenario.estimate_fraction,
-            bounds=json.dumps(scenario.bounds), trajectory=repr(scenario.trajectory), duration_s=scenario.duration,
-            source=str(scenario.source), package_version=uuv_mujoco.__version__,
-        ))
-        rec.log("/world/vehicle/hull", rr.Ellipsoids3D(half_sizes=[list(hull)], colors=[[240, 200, 40]],
-                                                      fill_mode="solid"), static=True)
-        rec.log("/world/desired_path_m", rr.LineStrips3D([desired], colors=[[80, 160, 255]]), static=True)
-        for name, labels in SERIES.items():
-            rec.log(f"/timeseries/{name}", rr.SeriesLines(names=list(labels)), static=True)
-        self.rec = rec
-
-    # -- the runner's sink --------------------------------------------------------------------
     def rows(self, t, x, u1, u2, pd) -> None:
         """Take a block of rows (t (N,), x (N, 13), u1 (N,), u2 (N, 3), p_d (N, 3)).
 
-        Blocks are sent and flushed to the partial file at most every ``flush_every_s`` of wall
-        time (and always by :meth:`finish` and :meth:`abort`): a run killed mid-way loses at
-        most that much of its rows, and a short run pays for one send.
+        What is held goes to the writer, which writes it and starts a flush to disk, once
+        ``flush_every_s`` of wall time has passed since the last time (a run killed mid-way
+        loses at most about that much), and with the run's last row, which then is written
+        while the run computes its monitors. Few large messages cost the run less than many.
         """
         if len(t) == 0:
             return
-        self._pending.append(tuple(np.array(a) for a in (t, x, u1, u2, pd)))
-        if time.perf_counter() - self._last_send >= self.flush_every_s:
-            self._send_pending()
+        self._held.append(tuple(np.array(a, float) for a in (t, x, u1, u2, pd)))
+        if t[-1] >= self._end_s or time.perf_counter() - self._last_sent >= self.flush_every_s:
+            self._send_held()
 
-    def _send_pending(self, flush: bool = True) -> None:
-        if not self._pending:
-            return
-        t, x, u1, u2, pd = (np.concatenate(parts) for parts in zip(*self._pending))
-        self._pending.clear()
-        if self.rec is None:
-            self._open()
-        rec = self.rec
-        idx = [rr.TimeColumn("time", duration=np.asarray(t, float))]
-        p, q = x[:, 0:3], x[:, 3:7]
-        rec.send_columns("/world/vehicle", indexes=idx,
-                         columns=rr.Transform3D.columns(translation=p, quaternion=q[:, [1, 2, 3, 0]]))
-        zeros = np.zeros(len(t))
-        rec.send_columns("/world/vehicle/thrust_1cm_per_N", indexes=idx,
-                         columns=rr.Arrows3D.columns(vectors=np.c_[THRUST_SCALE * u1, zeros, zeros]))
-        rec.send_columns("/world/vehicle/torque_10cm_per_Nm", indexes=idx,
-                         columns=rr.Arrows3D.columns(vectors=TORQUE_SCALE * u2))
-        ep = to_body(q, p - pd)  # e_p of (7)
-        series = {
-            "e_p_body_m": np.c_[ep, np.linalg.norm(ep, axis=1)],
-            "position_m": np.c_[p, pd],
-            "u1_N": np.asarray(u1, float),
-            "u2_Nm": u2,
-        }
-        for name, values in series.items():
-            rec.send_columns(f"/timeseries/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=values))
-        self._paths.append(np.array(p))
-        rec.log("/world/actual_path_m", rr.LineStrips3D([np.concatenate(self._paths)], colors=[[255, 90, 60]]),
-                static=True)
-        if flush:
-            rec.flush()
-        self.rows_written += len(t)
-        self._last_send = time.perf_counter()
+    def _send_held(self) -> None:
+        if self._held:
+            block = tuple(np.concatenate(parts) for parts in zip(*self._held))
+            self._held.clear()
+            self._writer.send(("rows",) + block)
+            self.rows_written += len(block[0])
+        self._last_sent = time.perf_counter()
 
-    # -- the end ------------------------------------------------------------------------------
     def finish(self, result) -> Path:
-        """Add the monitors, close the stream, and move the file to its final name if the run
-        completed (else it stays ``.partial.rrd``). Returns the file written."""
-        self._send_pending(flush=False)  # the stream is flushed on disconnect
-        if self.rec is None:
-            self._open()
-        mon = result.mon
-        if mon and len(result.t):
-            idx = [rr.TimeColumn("time", duration=result.t)]
-            self.rec.send_columns("/timeseries/lyapunov", indexes=idx,
-                                  columns=rr.Scalars.columns(scalars=np.c_[mon["V"], mon["V_bound"]]))
-            self.rec.send_columns("/timeseries/margins", indexes=idx, columns=rr.Scalars.columns(
-                scalars=np.c_[mon["margin_rho1"], mon["margin_rho2"], mon["margin_eq40"], mon["margin_bound"]]))
-        self._close()
-        if result.completed:
-            os.replace(self.partial, self.path)
-            return self.path
-        return self.partial
+        """Add the monitors, close the file, and move it to its final name if the run completed
+        (else it stays ``.partial.rrd``). Returns the file written, once it is on disk."""
+        mon = result.mon or None
+        if mon:
+            mon = {k: np.asarray(mon[k], float) for k in ("V", "V_bound", "margin_rho1", "margin_rho2",
+                                                          "margin_eq40", "margin_bound")}
+        return self._end(("finish", bool(result.completed), np.asarray(result.t, float), mon))
 
     def abort(self) -> Path:
-        """Close the stream after a failure; the rows recorded so far stay in ``.partial.rrd``."""
-        self._send_pending(flush=False)
-        if self.rec is None:
-            self._open()
-        self._close()
-        return self.partial
+        """Close the file after a failure; the rows recorded so far stay in ``.partial.rrd``."""
+        return self._end(("abort",))
 
-    def _close(self):
-        if self.rec is not None:
-            self.rec.disconnect()  # flushes and closes the file
-            self.rec = None
+    def _end(self, msg: tuple) -> Path:
+        if self._writer is None:
+            raise RecordingError(f"the recording {self.path} is already closed")
+        w = self._writer
+        try:
+            self._send_held()
+            self._writer = None
+            w.send(msg)
+            written = Path(w.answer())
+        except RecordingError:
+            w.close()
+            raise
+        _give_back(w)
+        return written
 
 
 def read_recording(path: str | Path) -> dict:
@@ -245,6 +295,8 @@ def read_recording(path: str | Path) -> dict:
     Time-indexed chunks of one entity are concatenated and sorted by time. ``"complete"`` is
     False for a file without rerun's footer (its writer was killed before closing it).
     """
+    from rerun.chunk import RrdReader
+
     path = Path(path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -278,7 +330,10 @@ def read_recording(path: str | Path) -> dict:
     return out
 
 
-def _column(col: pa.Array, is_time: bool) -> np.ndarray:
+def _column(col, is_time: bool) -> np.ndarray:
+    """A pyarrow column as numpy: durations in s, one or k numbers per row as (N,) or (N, k)."""
+    import pyarrow as pa
+
     if is_time:
         return col.cast(pa.int64()).to_numpy().astype(float) * 1e-9  # durations in ns
     if pa.types.is_list(col.type) or pa.types.is_large_list(col.type):
