@@ -157,6 +157,33 @@ def test_a_killed_writer_is_reported_and_its_partial_file_stays_readable(tmp_pat
     assert 0 < len(back["series"]["/timeseries/u1_N"]["time"]) <= len(res.t)
 
 
+def test_a_writer_lost_before_the_run_leaves_the_run_and_its_outputs(tmp_path, monkeypatch, capsys):
+    """The writer dies before any row reaches it: the run still completes; ``finish`` says
+    why there is no recording; the command still writes the figures and the summary, exit 1."""
+    import uuv_mujoco_viz.recording as recording
+
+    real = recording.RunRecorder
+
+    class LosesItsWriter(real):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            os.kill(self._writer.proc.pid, signal.SIGKILL)
+            self._writer.proc.wait()
+
+    short = tmp_path / "short.toml"
+    short.write_text(builtin_scenarios()["default"].read_text().replace("duration = 60.0", "duration = 3.0"))
+    monkeypatch.setattr(recording, "RunRecorder", LosesItsWriter)
+    assert main(["run", str(short), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "the recording failed: the recording writer (process" in err and "exited with code -9" in err
+    names = sorted(p.name for p in (tmp_path / "o").iterdir())
+    assert names == ["inputs.png", "lyapunov.png", "position_error.png", "summary.json", "trajectory.png"]
+    import json
+
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["status"] == "completed" and "exited with code -9" in summary["outputs"]["recording_error"]
+
+
 def test_an_aborted_run_keeps_its_rows_in_a_complete_partial_file(tmp_path):
     sc = DEFAULT.replace(duration=12.0)
     rec = RunRecorder(tmp_path / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)))

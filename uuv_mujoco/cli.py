@@ -109,7 +109,7 @@ def _out_dir(path: Path) -> Path:
 
 
 def _cmd_run(args) -> int:
-    from uuv_mujoco_viz.recording import RunRecorder, start_writer
+    from uuv_mujoco_viz.recording import RecordingError, RunRecorder, start_writer
 
     if not args.no_record:
         start_writer()  # its imports (rerun) overlap with ours and with building the plant
@@ -142,14 +142,24 @@ def _cmd_run(args) -> int:
     except BaseException:
         progress.close()
         if recorder is not None:
-            kept = recorder.abort()
-            print(f"uuv-mujoco: the run was interrupted; what was recorded is in {kept}", file=sys.stderr)
+            try:
+                kept = recorder.abort()
+                print(f"uuv-mujoco: the run was interrupted; what was recorded is in {kept}", file=sys.stderr)
+            except RecordingError as exc:
+                print(f"uuv-mujoco: the run was interrupted, and its recording failed: {exc}", file=sys.stderr)
         raise
     progress.close()
     s = res.summary()
     outputs = {}
+    recording_failed = False
     if recorder is not None:
-        outputs["recording"] = str(recorder.finish(res))
+        try:
+            outputs["recording"] = str(recorder.finish(res))
+        except RecordingError as exc:  # the run itself is kept: figures and summary still get written
+            print(f"uuv-mujoco: error: the recording failed: {exc} (what it wrote is in {recorder.partial})",
+                  file=sys.stderr)
+            outputs["recording_error"] = str(exc)
+            recording_failed = True
     if len(res.t) > 1:
         outputs["figures"] = [str(p) for p in run_figures(res, out)]
     s["outputs"] = outputs
@@ -157,7 +167,7 @@ def _cmd_run(args) -> int:
     outputs["summary"] = str(out / "summary.json")
     if args.json:
         print(json.dumps(s))
-        return 0 if res.completed else 1
+        return 0 if res.completed and not recording_failed else 1
     where = (
         f"MuJoCo plant, {s['integrator']} at {s['timestep_s'] * 1e3:g} ms, {s['law']} law every "
         f"{s['control_period_s'] * 1e3:g} ms"
@@ -195,7 +205,7 @@ def _cmd_run(args) -> int:
     for a, b in rows:
         print(f"  {a:<{width}}  {b}")
     _print_outputs(outputs)
-    return 0
+    return 1 if recording_failed else 0
 
 
 def _print_outputs(outputs: dict) -> None:

@@ -14,7 +14,6 @@ message                                        what the writer does
 ``("finish", completed, t, monitors)``         adds the monitors, closes the file, renames it to
                                                ``NAME.rrd`` if ``completed``; answers the path
 ``("abort",)``                                 closes the file under its partial name; answers
-``("ping",)``                                  answers (the writer is up and has imported rerun)
 =============================================  =================================================
 
 Answers are ``("ok", value)`` or ``("error", message)``; an error in ``open`` or ``rows`` is
@@ -24,8 +23,8 @@ complete file. SIGINT is ignored: Ctrl-C reaches the run's process, which aborts
 recording itself.
 
 Working in its own process, the writer does rerun's work (building the blueprint, converting
-columns to Arrow, encoding and writing) on another core while the simulation goes on; the
-run waits only for the last block's writing and the file's close.
+columns to Arrow, encoding and writing) on another core while the simulation goes on; at
+the end the run waits only while the monitors are added and the file is closed.
 """
 
 from __future__ import annotations
@@ -209,9 +208,8 @@ def serve(inbox: Connection, outbox: Connection) -> None:
             break
         kind = msg[0]
         try:
-            if kind == "ping":
-                outbox.send(("ok", None))
-            elif kind == "open":
+            if kind == "open":
+                _close_quietly(session)  # a recorder that never ended its recording
                 session, error = None, None
                 session = Session(msg[1])
             elif kind == "rows":
@@ -226,7 +224,7 @@ def serve(inbox: Connection, outbox: Connection) -> None:
                     outbox.send(("ok", written))
                 session, error = None, None
             else:
-                outbox.send(("error", f"unknown message {kind!r}"))
+                raise ValueError(f"unknown message {kind!r}")
         except Exception as exc:  # noqa: BLE001 - kept and answered at finish or abort
             if kind in ("finish", "abort"):
                 _close_quietly(session)

@@ -225,6 +225,7 @@ class RunRecorder:
         self.rows_written = 0
         self.flush_every_s = float(flush_every_s)
         self._held: list[tuple] = []
+        self._failed: RecordingError | None = None  # the writer's failure, reported at the end
         self._last_sent = time.perf_counter()
         self._end_s = float(scenario.duration) - 0.5 * float(scenario.log_period)  # a completed run's last row
         header = dict(
@@ -243,18 +244,23 @@ class RunRecorder:
         loses at most about that much), and with the run's last row, which then is written
         while the run computes its monitors. Few large messages cost the run less than many.
         """
-        if len(t) == 0:
+        if len(t) == 0 or self._failed is not None:
             return
         self._held.append(tuple(np.array(a, float) for a in (t, x, u1, u2, pd)))
         if t[-1] >= self._end_s or time.perf_counter() - self._last_sent >= self.flush_every_s:
             self._send_held()
 
     def _send_held(self) -> None:
-        if self._held:
+        """Send what is held. If the writer has gone, the run goes on unrecorded and
+        :meth:`finish` (or :meth:`abort`) reports why."""
+        if self._held and self._failed is None:
             block = tuple(np.concatenate(parts) for parts in zip(*self._held))
-            self._held.clear()
-            self._writer.send(("rows",) + block)
-            self.rows_written += len(block[0])
+            try:
+                self._writer.send(("rows",) + block)
+                self.rows_written += len(block[0])
+            except RecordingError as exc:
+                self._failed = exc
+        self._held.clear()
         self._last_sent = time.perf_counter()
 
     def finish(self, result) -> Path:
@@ -273,10 +279,11 @@ class RunRecorder:
     def _end(self, msg: tuple) -> Path:
         if self._writer is None:
             raise RecordingError(f"the recording {self.path} is already closed")
-        w = self._writer
+        self._send_held()
+        w, self._writer = self._writer, None
         try:
-            self._send_held()
-            self._writer = None
+            if self._failed is not None:
+                raise self._failed
             w.send(msg)
             written = Path(w.answer())
         except RecordingError:
