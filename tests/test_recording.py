@@ -115,10 +115,13 @@ def test_a_killed_run_leaves_no_final_file_and_a_readable_partial(tmp_path):
     # the writer process outlives the killed run: it sees its input end and closes the
     # partial file with rerun's footer, under the partial name
     deadline = time.time() + 60
-    back = read_recording(partial)
+    back = {"complete": False}
     while not back["complete"] and time.time() < deadline:
         time.sleep(0.2)
-        back = read_recording(partial)
+        try:
+            back = read_recording(partial)
+        except Exception:  # noqa: BLE001 - caught while the footer is being written
+            continue
     assert back["complete"], "the writer did not close the partial file within 60 s of the kill"
     assert not (out / "run.rrd").exists()
     assert len(back["series"]["/timeseries/u1_N"]["time"]) >= rows
@@ -176,6 +179,7 @@ def test_a_writer_lost_before_the_run_leaves_the_run_and_its_outputs(tmp_path, m
     assert main(["run", str(short), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "the recording failed: the recording writer (process" in err and "exited with code -9" in err
+    assert "no file was written" in err
     names = sorted(p.name for p in (tmp_path / "o").iterdir())
     assert names == ["inputs.png", "lyapunov.png", "position_error.png", "summary.json", "trajectory.png"]
     import json

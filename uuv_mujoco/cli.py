@@ -156,8 +156,8 @@ def _cmd_run(args) -> int:
         try:
             outputs["recording"] = str(recorder.finish(res))
         except RecordingError as exc:  # the run itself is kept: figures and summary still get written
-            print(f"uuv-mujoco: error: the recording failed: {exc} (what it wrote is in {recorder.partial})",
-                  file=sys.stderr)
+            kept = f"what it wrote is in {recorder.partial}" if recorder.partial.exists() else "no file was written"
+            print(f"uuv-mujoco: error: the recording failed: {exc} ({kept})", file=sys.stderr)
             outputs["recording_error"] = str(exc)
             recording_failed = True
     if len(res.t) > 1:

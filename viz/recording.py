@@ -126,7 +126,12 @@ class _Writer:
         return self.proc.poll() is None
 
     def _gone(self) -> RecordingError:
-        code = self.proc.wait(timeout=5.0) if self.proc.poll() is None else self.proc.returncode
+        try:
+            code = self.proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:  # its pipe is closed but it still runs: end it
+            self.proc.kill()
+            self.proc.wait()
+            return RecordingError(f"the recording writer (process {self.proc.pid}) stopped reading its input")
         return RecordingError(f"the recording writer (process {self.proc.pid}) exited with code {code}")
 
     def send(self, msg: tuple) -> None:
@@ -227,7 +232,8 @@ class RunRecorder:
         self._held: list[tuple] = []
         self._failed: RecordingError | None = None  # the writer's failure, reported at the end
         self._last_sent = time.perf_counter()
-        self._end_s = float(scenario.duration) - 0.5 * float(scenario.log_period)  # a completed run's last row
+        # a completed run's last row (rows up to it are sent at once; finish sends anything held)
+        self._end_s = float(scenario.duration) - 0.5 * float(scenario.log_period)
         header = dict(
             path=str(self.path), partial=str(self.partial), name=f"{scenario.name} on {plant}",
             properties=_properties(scenario, plant), hull=tuple(float(a) for a in hull_semi_axes),
