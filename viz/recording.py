@@ -65,7 +65,6 @@ __all__ = ["RunRecorder", "RecordingError", "read_recording", "partial_path", "s
 APP_ID = "uuv_mujoco"
 THRUST_SCALE = 0.01  # m of arrow per N
 TORQUE_SCALE = 0.1  # m of arrow per N m
-AXES = ("x", "y", "z")
 #: time-series entities and the names of their columns
 SERIES = {
     "e_p_body_m": ("x", "y", "z", "norm"),
