@@ -16,9 +16,97 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-__all__ = ["SoftStart", "Helix", "Lawnmower", "TrajectorySample", "TRAJECTORIES"]
+__all__ = ["SoftStart", "Helix", "Lawnmower", "TrajectorySample", "TRAJECTORIES", "sample_kernel"]
+
+# Compiled samplers: every trajectory's ``sample`` calls its kernel, and the native closed loop
+# (:mod:`uuv_mujoco.native`) calls :func:`sample_kernel` with the same packed parameters
+# (``trajectory.native()``), so both loops see p_d, ṗ_d, p̈_d, p⃛_d bit for bit alike.
+KIND_SOFT_START, KIND_HELIX, KIND_LAWNMOWER = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _soft_start(prm, t, out):
+    """(48)-(49); prm = a (3), k, τ (3)."""
+    k = prm[3]
+    for i in range(3):
+        s = t - prm[4 + i]
+        if s < 0.0:
+            for j in range(4):
+                out[j, i] = 0.0
+            continue
+        a = prm[i]
+        s2 = s * s
+        s3 = s2 * s
+        f = math.exp(-k * s3)
+        out[0, i] = a * (1.0 - f)
+        out[1, i] = 3.0 * a * k * s2 * f
+        out[2, i] = a * f * (6.0 * k * s - 9.0 * k * k * s3 * s)
+        out[3, i] = a * f * (6.0 * k - 54.0 * k * k * s3 + 27.0 * k * k * k * s3 * s3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _helix(prm, t, out):
+    """prm = radius, rate, climb, centre (3)."""
+    R, w, climb = prm[0], prm[1], prm[2]
+    ct, st = math.cos(w * t), math.sin(w * t)
+    out[0, 0] = prm[3] + R * ct
+    out[0, 1] = prm[4] + R * st
+    out[0, 2] = prm[5] + climb * t
+    out[1, 0] = -R * w * st
+    out[1, 1] = R * w * ct
+    out[1, 2] = climb
+    out[2, 0] = -R * w * w * ct
+    out[2, 1] = -R * w * w * st
+    out[2, 2] = 0.0
+    out[3, 0] = R * w * w * w * st
+    out[3, 1] = -R * w * w * w * ct
+    out[3, 2] = 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _lawnmower(prm, t, out):
+    """prm = length, spacing, period, sharpness, depth, centre (2)."""
+    L, d, T, k = prm[0], prm[1], prm[2], prm[3]
+    c = math.pi / T
+    A = 0.5 * L / math.tanh(k)
+    phi = c * t
+    sp, cp = math.sin(phi), math.cos(phi)
+    u, u1, u2, u3 = sp, c * cp, -c * c * sp, -(c * c * c) * cp
+    g = math.tanh(k * u)
+    g1 = k * (1.0 - g * g)
+    g2 = -2.0 * k * k * g * (1.0 - g * g)
+    g3 = -2.0 * k * k * k * (1.0 - g * g) * (1.0 - 3.0 * g * g)
+    out[0, 0] = prm[5] + A * g
+    out[1, 0] = A * g1 * u1
+    out[2, 0] = A * (g2 * u1 * u1 + g1 * u2)
+    out[3, 0] = A * (g3 * u1 * u1 * u1 + 3.0 * g2 * u1 * u2 + g1 * u3)
+    # y = d [t/T − (2/(3π)) sin ψ + (1/(12π)) sin 2ψ], ψ = 2πt/T
+    w = 2.0 * math.pi / T
+    psi = w * t
+    a1, a2 = 2.0 / (3.0 * math.pi), 1.0 / (12.0 * math.pi)
+    s1, c1, s2, c2 = math.sin(psi), math.cos(psi), math.sin(2.0 * psi), math.cos(2.0 * psi)
+    out[0, 1] = prm[6] + d * (t / T - a1 * s1 + a2 * s2)
+    out[1, 1] = d * (1.0 / T - a1 * w * c1 + 2.0 * a2 * w * c2)
+    out[2, 1] = d * (a1 * w * w * s1 - 4.0 * a2 * w * w * s2)
+    out[3, 1] = d * (a1 * w * w * w * c1 - 8.0 * a2 * w * w * w * c2)
+    out[0, 2] = prm[4]
+    out[1, 2] = 0.0
+    out[2, 2] = 0.0
+    out[3, 2] = 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def sample_kernel(kind, prm, t, out):
+    """p_d, ṗ_d, p̈_d, p⃛_d at t into ``out`` (4, 3) for a trajectory packed by its ``native()``."""
+    if kind == KIND_SOFT_START:
+        _soft_start(prm, t, out)
+    elif kind == KIND_HELIX:
+        _helix(prm, t, out)
+    else:
+        _lawnmower(prm, t, out)
 
 
 @dataclass(frozen=True)
@@ -46,6 +134,7 @@ class SoftStart:
     def __post_init__(self):
         if not self.k > 0.0:
             raise ValueError(f"SoftStart k must be positive, got {self.k}")
+        object.__setattr__(self, "_prm", self.native()[1])
 
     def __call__(self, t: float) -> TrajectorySample:
         a = np.asarray(self.amplitude, float)
@@ -59,21 +148,14 @@ class SoftStart:
         dddpd = np.where(on, a * f * (6.0 * k - 54.0 * k**2 * s**3 + 27.0 * k**3 * s**6), 0.0)
         return TrajectorySample(pd, dpd, ddpd, dddpd)
 
+    def native(self) -> tuple[int, np.ndarray]:
+        """(kind, packed parameters) for :func:`sample_kernel`."""
+        return KIND_SOFT_START, np.array([*self.amplitude, self.k, *self.tau], float)
+
     def sample(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
-        """(4, 3) rows p_d, ṗ_d, p̈_d, p⃛_d at t, scalar arithmetic (the closed loops' fast path)."""
+        """(4, 3) rows p_d, ṗ_d, p̈_d, p⃛_d at t (the compiled kernel; the closed loops' fast path)."""
         out = np.zeros((4, 3)) if out is None else out
-        k = self.k
-        for i in range(3):
-            s = t - self.tau[i]
-            if s < 0.0:
-                out[:, i] = 0.0
-                continue
-            a = self.amplitude[i]
-            f = math.exp(-k * s**3)
-            out[0, i] = a * (1.0 - f)
-            out[1, i] = 3.0 * a * k * s * s * f
-            out[2, i] = a * f * (6.0 * k * s - 9.0 * k * k * s**4)
-            out[3, i] = a * f * (6.0 * k - 54.0 * k * k * s**3 + 27.0 * k**3 * s**6)
+        _soft_start(self._prm, float(t), out)
         return out
 
     def speed_bound(self) -> float:
@@ -94,6 +176,9 @@ class Helix:
     climb: float = 0.1
     centre: tuple = (0.0, 0.0, 0.0)
 
+    def __post_init__(self):
+        object.__setattr__(self, "_prm", self.native()[1])
+
     def __call__(self, t: float) -> TrajectorySample:
         R, w, c = self.radius, self.rate, np.asarray(self.centre, float)
         ct, st = np.cos(w * t), np.sin(w * t)
@@ -103,10 +188,14 @@ class Helix:
         dddpd = np.array([R * w**3 * st, -R * w**3 * ct, 0.0])
         return TrajectorySample(pd, dpd, ddpd, dddpd)
 
+    def native(self) -> tuple[int, np.ndarray]:
+        """(kind, packed parameters) for :func:`sample_kernel`."""
+        return KIND_HELIX, np.array([self.radius, self.rate, self.climb, *self.centre], float)
+
     def sample(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
-        s = self(t)
+        """(4, 3) rows p_d, ṗ_d, p̈_d, p⃛_d at t (the compiled kernel)."""
         out = np.zeros((4, 3)) if out is None else out
-        out[0], out[1], out[2], out[3] = s.pd, s.dpd, s.ddpd, s.dddpd
+        _helix(self._prm, float(t), out)
         return out
 
     def speed_bound(self) -> float:
@@ -136,33 +225,17 @@ class Lawnmower:
         for name in ("length", "spacing", "period", "sharpness"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"Lawnmower {name} must be positive, got {getattr(self, name)}")
+        object.__setattr__(self, "_prm", self.native()[1])
+
+    def native(self) -> tuple[int, np.ndarray]:
+        """(kind, packed parameters) for :func:`sample_kernel`."""
+        return KIND_LAWNMOWER, np.array([self.length, self.spacing, self.period, self.sharpness, self.depth,
+                                         *self.centre], float)
 
     def sample(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """(4, 3) rows p_d, ṗ_d, p̈_d, p⃛_d at t (the compiled kernel)."""
         out = np.zeros((4, 3)) if out is None else out
-        c = math.pi / self.period
-        k = self.sharpness
-        A = 0.5 * self.length / math.tanh(k)
-        phi = c * t
-        u, u1, u2, u3 = math.sin(phi), c * math.cos(phi), -c * c * math.sin(phi), -(c**3) * math.cos(phi)
-        g = math.tanh(k * u)
-        g1 = k * (1.0 - g * g)
-        g2 = -2.0 * k * k * g * (1.0 - g * g)
-        g3 = -2.0 * k**3 * (1.0 - g * g) * (1.0 - 3.0 * g * g)
-        out[0, 0] = self.centre[0] + A * g
-        out[1, 0] = A * g1 * u1
-        out[2, 0] = A * (g2 * u1 * u1 + g1 * u2)
-        out[3, 0] = A * (g3 * u1**3 + 3.0 * g2 * u1 * u2 + g1 * u3)
-        # y = d [t/T − (2/(3π)) sin ψ + (1/(12π)) sin 2ψ], ψ = 2πt/T
-        d, T = self.spacing, self.period
-        w = 2.0 * math.pi / T
-        psi = w * t
-        a1, a2 = 2.0 / (3.0 * math.pi), 1.0 / (12.0 * math.pi)
-        out[0, 1] = self.centre[1] + d * (t / T - a1 * math.sin(psi) + a2 * math.sin(2 * psi))
-        out[1, 1] = d * (1.0 / T - a1 * w * math.cos(psi) + 2 * a2 * w * math.cos(2 * psi))
-        out[2, 1] = d * (a1 * w * w * math.sin(psi) - 4 * a2 * w * w * math.sin(2 * psi))
-        out[3, 1] = d * (a1 * w**3 * math.cos(psi) - 8 * a2 * w**3 * math.cos(2 * psi))
-        out[0, 2] = self.depth
-        out[1:, 2] = 0.0
+        _lawnmower(self._prm, float(t), out)
         return out
 
     def __call__(self, t: float) -> TrajectorySample:
