@@ -63,7 +63,10 @@ from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPE
 from .plant.mujoco_plant import MujocoPlant, PlantError
 from .scenario import Scenario, load_scenario
 
-__all__ = ["run", "RunResult", "RunError", "monitors"]
+__all__ = ["run", "RunResult", "RunError", "monitors", "LOOPS"]
+
+#: the control loops of a MuJoCo run (:func:`run`)
+LOOPS = ("auto", "native", "python")
 
 
 class RunError(RuntimeError):
@@ -201,7 +204,7 @@ def _min(a):
 
 
 def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=None, block_s: float = 10.0, *,
-        controller=None) -> RunResult:
+        controller=None, loop: str = "auto") -> RunResult:
     """Run a scenario (a :class:`Scenario`, a built-in name or a file path) on ``plant``
     (``"mujoco"`` or ``"analytic"``; default the scenario's).
 
@@ -214,7 +217,15 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
     about every 1 % of the run with the simulated time. ``sink.rows(t, x, u1, u2, pd)`` (a
     recorder) receives the logged rows in blocks of ``block_s`` simulated seconds as the run
     goes (the analytic model's in one block at the end).
+
+    ``loop`` (MuJoCo plant): ``"auto"`` runs a controller with a compiled form (``native()``,
+    :mod:`uuv_mujoco.paper.native_abi`: the paper's law, the nominal and geometric laws) in the
+    native loop (:mod:`uuv_mujoco.plant.native_loop`) and any other in Python; ``"python"`` forces
+    the Python loop, ``"native"`` refuses a controller without a compiled form. Both loops give
+    the same rows bit for bit.
     """
+    if loop not in LOOPS:
+        raise ValueError(f"loop must be one of {LOOPS}, got {loop!r}")
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     kind = scenario.plant.kind if plant is None else plant
@@ -228,7 +239,7 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
                              "the paper's law with dt=None, or run the discrete-time law on the MuJoCo plant")
     t0 = time.perf_counter()
     if kind == "mujoco":
-        res = _run_mujoco(scenario, progress, sink, block_s, controller)
+        res = _run_mujoco(scenario, progress, sink, block_s, controller, loop)
     else:
         res = _run_analytic(scenario, progress, controller)
         if sink is not None:
@@ -248,7 +259,7 @@ def _prepare(ctrl, res_fields: dict) -> None:
     res_fields["paper_law"] = is_paper_law(ctrl)
 
 
-def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None) -> RunResult:
+def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: str = "auto") -> RunResult:
     spec = sc.plant
     with MujocoPlant(sc.vehicle, variant=spec.variant, current=spec.current, timestep=spec.timestep,
                      integrator=spec.integrator, ctrl_limits=sc.limits) as plant:
@@ -257,76 +268,27 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None) -> RunRe
         about: dict = {}
         _prepare(ctrl, about)
         plant.set_state(sc.initial, 0.0)
-        every = spec.steps_per_control
-        log_every = sc.log_every
         n = int(round(sc.duration / spec.control_period))  # control updates after the first
-        rows = n // log_every + 3  # the logged rows, the final state, and one for the state at a failure
+        rows = n // sc.log_every + 3  # the logged rows, the final state, and one for the state at a failure
         t = np.zeros(rows)
         x = np.zeros((rows, 13))
         u = np.zeros((rows, 4))
         pd = np.zeros((rows, 3))
-        xk = np.zeros(13)
-        xm = np.zeros(13)  # what the controller measures
         noise = np.repeat(np.asarray(sc.sensor_noise, float), 3)  # p, v, ω per axis
         noisy = bool(np.any(noise > 0.0))
         rng = np.random.default_rng(sc.seed)
-        sample = np.zeros((4, 3))
-        traj = sc.trajectory
-        tick = max(1, n // 100)
         peaks = Peaks(sc.limits)
         block = max(1, int(round(block_s / sc.log_period)))
-        sent = 0
-        status, message, row = "completed", "", 0
-        for k in range(n + 1):
-            tk = k * spec.control_period if k < n else sc.duration  # n·Δ is the duration to 1e-9 (checked)
-            plant.read_into(xk)
-            bad = exploded(xk)
-            if bad:
-                t[row], x[row], pd[row] = tk, xk, traj.sample(tk, sample)[0]
-                row += 1
-                status = "diverged"
-                message = (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
-                           f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
-                break
-            try:
-                traj.sample(tk, sample)
-                if noisy:
-                    xm[:] = xk
-                    e = noise * rng.standard_normal(9)
-                    xm[0:3] += e[0:3]
-                    xm[7:13] += e[3:9]
-                    u1, u2 = ctrl.evaluate(tk, sample, xm[0:3], xm[3:7], xm[7:10], xm[10:13])
-                else:
-                    u1, u2 = ctrl.evaluate(tk, sample, xk[0:3], xk[3:7], xk[7:10], xk[10:13])
-            except ArithmeticError as exc:  # the law's arithmetic broke down: the run stops here, said so
-                t[row], x[row], pd[row] = tk, xk, sample[0]
-                row += 1
-                status, message = "diverged", f"the controller failed at t = {tk:.6g} s: {type(exc).__name__}: {exc}"
-                break
-            u1, u2 = _checked_input(u1, u2, tk, about)
-            finite = math.isfinite(u1) and math.isfinite(u2[0]) and math.isfinite(u2[1]) and math.isfinite(u2[2])
-            if k % log_every == 0 or k == n or not finite:  # the final state is always logged
-                t[row], x[row], pd[row] = tk, xk, sample[0]
-                u[row, 0], u[row, 1:] = u1, u2
-                row += 1
-            if not finite:
-                status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
-                break
-            peaks.add(u1, u2)
-            if k == n:
-                break
-            try:
-                plant.step(u1, u2, nstep=every)
-            except PlantError as exc:
-                status, message = "diverged", str(exc)
-                break
-            if progress is not None and k % tick == 0:
-                progress(tk)
-            if sink is not None and row - sent >= block:
-                sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
-                sent = row
-        if sink is not None and row > sent:
-            sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
+        native = _native_law(ctrl) if loop != "python" else None
+        if loop == "native" and native is None:
+            raise ValueError(f"controller {about['controller']!r} has no compiled form (native()): "
+                             "it runs in the Python loop (loop='python' or 'auto')")
+        if native is not None:
+            status, message, row, tk = _native_loop(plant, sc, native, noise if noisy else None, rng, t, x, u, pd,
+                                                    peaks, progress, sink, block)
+        else:
+            status, message, row, tk = _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks,
+                                                    progress, sink, block)
         if status == "completed" and abs(plant.time - sc.duration) > 1e-9 * max(1.0, sc.duration):
             status = "incomplete"  # cannot happen after Scenario.check_runnable; never claim what did not run
             message = f"the plant reached t = {plant.time:.9g} s, not the duration {sc.duration:g} s"
@@ -336,6 +298,168 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None) -> RunRe
         res.reached_s = tk
         res.law_obj = ctrl
         return res
+
+
+def _native_law(ctrl):
+    """The controller's compiled form ``(address, buffer, finish)``, or None (it has none)."""
+    get = getattr(ctrl, "native", None)
+    if not callable(get):
+        return None
+    law = get()
+    if law is None:
+        return None
+    address, buf, finish = law
+    buf = np.ascontiguousarray(buf, dtype=np.float64)
+    if not (isinstance(address, int) and address > 0):
+        raise TypeError(f"{type(ctrl).__name__}.native() gave address {address!r}: it must be a C function's address")
+    return address, buf, finish
+
+
+#: control updates per call into the native loop when nothing asks for more frequent returns
+NATIVE_CHUNK = 1 << 16
+
+
+def _native_loop(plant, sc, native, noise, rng, t, x, u, pd, peaks, progress, sink, block):
+    """The control updates in the compiled loop, in chunks between which the progress callback
+    and the sink are served; the same rows as :func:`_python_loop` (module docstring)."""
+    from .plant import native_loop as nl
+
+    address, buf, finish = native
+    spec = sc.plant
+    n = int(round(sc.duration / spec.control_period))
+    h = plant.native_handles()
+    traj_kind, traj_prm = sc.trajectory.native()
+    limited = sc.limits is not None
+    lo = np.array(sc.limits[0] if limited else (-math.inf,) * 4, float)
+    hi = np.array(sc.limits[1] if limited else (math.inf,) * 4, float)
+    pk = np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    chunk = NATIVE_CHUNK
+    if progress is not None:
+        chunk = min(chunk, max(1, n // 100))
+    if sink is not None:
+        chunk = min(chunk, block * sc.log_every)
+    no_noise = np.zeros((0, 9))
+    status, message, row, sent = "completed", "", 0, 0
+    k = 0
+    tk = 0.0
+    while k <= n:
+        k1 = min(n + 1, k + chunk)
+        z = rng.standard_normal((k1 - k, 9)) if noise is not None else no_noise
+        code, k_end, row, bad = plant.run_native(
+            nl.loop_chunk, h["step_fn"], h["m"], h["d"], address, buf, h["qpos"], h["qvel"], h["ctrl"], h["act"],
+            h["warnings"], h["pstatus"], h["cb_addr"], h["cb_ours"], traj_kind, traj_prm, k, k1, n,
+            spec.control_period, sc.duration, spec.steps_per_control, sc.log_every,
+            noise if noise is not None else np.zeros(9), z, limited, lo, hi, pk, t, x, u, pd, row)
+        tk = k_end * spec.control_period if k_end < n else sc.duration
+        if code == nl.EXPLODED:
+            xk = x[row - 1]
+            status = "diverged"
+            message = (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
+                       f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
+        elif code == nl.NONFINITE_INPUT:
+            status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+        elif code == nl.STEP_FAULT:
+            try:
+                plant.raise_fault(tk)
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+        elif code == nl.CALLBACK_REPLACED:
+            try:
+                plant.step_checks()
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+        if code != nl.DONE:
+            break
+        if k1 == n + 1:
+            tk = sc.duration
+            break
+        k = k1
+        if h["cb_addr"] == 0:  # MuJoCo's global could not be read from the loop: check between chunks
+            try:
+                plant.step_checks()
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+                break
+        if progress is not None:
+            progress((k - 1) * spec.control_period)
+        if sink is not None and row - sent >= block:
+            sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
+            sent = row
+    if sink is not None and row > sent:
+        sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
+    if finish is not None:
+        finish(buf)
+    peaks.u1_max_abs, peaks.u1_min, peaks.u2_max_abs = float(pk[nl.P_U1_MAX]), float(pk[nl.P_U1_MIN]), float(
+        pk[nl.P_U2_MAX])
+    peaks.n = int(pk[nl.P_N])
+    peaks.saturated = [int(c) for c in pk[nl.P_SAT:nl.P_SAT + 4]]
+    return status, message, row, tk
+
+
+def _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks, progress, sink, block):
+    """The control updates in Python: any controller of the protocol (module docstring)."""
+    spec = sc.plant
+    every = spec.steps_per_control
+    log_every = sc.log_every
+    n = int(round(sc.duration / spec.control_period))
+    xk = np.zeros(13)
+    xm = np.zeros(13)  # what the controller measures
+    sample = np.zeros((4, 3))
+    traj = sc.trajectory
+    tick = max(1, n // 100)
+    sent = 0
+    status, message, row = "completed", "", 0
+    for k in range(n + 1):
+        tk = k * spec.control_period if k < n else sc.duration  # n·Δ is the duration to 1e-9 (checked)
+        plant.read_into(xk)
+        bad = exploded(xk)
+        if bad:
+            t[row], x[row], pd[row] = tk, xk, traj.sample(tk, sample)[0]
+            row += 1
+            status = "diverged"
+            message = (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
+                       f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
+            break
+        try:
+            traj.sample(tk, sample)
+            if noisy:
+                xm[:] = xk
+                e = noise * rng.standard_normal(9)
+                xm[0:3] += e[0:3]
+                xm[7:13] += e[3:9]
+                u1, u2 = ctrl.evaluate(tk, sample, xm[0:3], xm[3:7], xm[7:10], xm[10:13])
+            else:
+                u1, u2 = ctrl.evaluate(tk, sample, xk[0:3], xk[3:7], xk[7:10], xk[10:13])
+        except ArithmeticError as exc:  # the law's arithmetic broke down: the run stops here, said so
+            t[row], x[row], pd[row] = tk, xk, sample[0]
+            row += 1
+            status, message = "diverged", f"the controller failed at t = {tk:.6g} s: {type(exc).__name__}: {exc}"
+            break
+        u1, u2 = _checked_input(u1, u2, tk, about)
+        finite = math.isfinite(u1) and math.isfinite(u2[0]) and math.isfinite(u2[1]) and math.isfinite(u2[2])
+        if k % log_every == 0 or k == n or not finite:  # the final state is always logged
+            t[row], x[row], pd[row] = tk, xk, sample[0]
+            u[row, 0], u[row, 1:] = u1, u2
+            row += 1
+        if not finite:
+            status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+            break
+        peaks.add(u1, u2)
+        if k == n:
+            break
+        try:
+            plant.step(u1, u2, nstep=every)
+        except PlantError as exc:
+            status, message = "diverged", str(exc)
+            break
+        if progress is not None and k % tick == 0:
+            progress(tk)
+        if sink is not None and row - sent >= block:
+            sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
+            sent = row
+    if sink is not None and row > sent:
+        sink.rows(t[sent:row], x[sent:row], u[sent:row, 0], u[sent:row, 1:], pd[sent:row])
+    return status, message, row, tk
 
 
 def _checked_input(u1, u2, tk: float, about: dict):

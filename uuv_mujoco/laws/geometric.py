@@ -119,6 +119,9 @@ import math
 import numba
 import numpy as np
 
+from ..paper.native_abi import LAW_SIGNATURE
+from ..paper.native_abi import at as _at
+
 __all__ = ["GeometricController", "GeometricTerms", "make_geometric", "DEFAULT_GAINS", "attitude_errors",
            "desired_attitude", "DEFAULT_ESTIMATE_FRACTION"]
 
@@ -330,6 +333,31 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
             out[O_RD + 3 * i + j] = Rd[i, j]
 
 
+# buffer of the native law: cfg | ĥ = θ̂1 (6) | ĝ (6) | mode (1: steering) | out
+B_CFG = 0
+B_H = B_CFG + N_CFG
+B_G = B_H + 6
+B_STEER = B_G + 6
+B_OUT = B_STEER + 1
+N_BUF = B_OUT + N_OUT
+
+
+@numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)
+def native_law(t, ref, x, buf, u):
+    """:func:`geometric_kernel` behind the C calling convention, keeping the mode in the buffer."""
+    r = numba.carray(ref, (4, 3))
+    xs = numba.carray(x, (13,))
+    b = numba.carray(buf, (N_BUF,))
+    out = numba.carray(_at(buf, B_OUT), (N_OUT,))
+    geometric_kernel(r, xs[0:3], xs[3:7], xs[7:10], xs[10:13], numba.carray(_at(buf, B_CFG), (N_CFG,)),
+                     numba.carray(_at(buf, B_H), (6,)), numba.carray(_at(buf, B_G), (6,)), b[B_STEER] > 0.0, out)
+    b[B_STEER] = 1.0 if out[O_STEER] > 0.0 else 0.0
+    u[0] = out[O_U1]
+    u[1] = out[O_U2]
+    u[2] = out[O_U2 + 1]
+    u[3] = out[O_U2 + 2]
+
+
 class GeometricTerms:
     """Every signal of one evaluation (copies), named as in the module docstring."""
 
@@ -425,6 +453,20 @@ class GeometricController:
         geometric_kernel(ref, p, q, v, w, self.cfg, self.theta1_hat, self.g_hat, self.steering, self.out)
         self.steering = bool(self.out[O_STEER] > 0.0)
         return float(self.out[O_U1]), self.out[O_U2:O_U2 + 3]
+
+    def native(self):
+        """``(address, buffer, finish)`` for the native closed loop (:mod:`uuv_mujoco.paper.native_abi`):
+        :func:`native_law` with this law's gains, estimates and current mode."""
+        buf = np.zeros(N_BUF)
+        buf[B_CFG:B_CFG + N_CFG] = self.cfg
+        buf[B_H:B_H + 6] = self.theta1_hat
+        buf[B_G:B_G + 6] = self.g_hat
+        buf[B_STEER] = 1.0 if self.steering else 0.0
+        return native_law.address, buf, self._native_finish
+
+    def _native_finish(self, buf: np.ndarray) -> None:
+        self.out[:] = buf[B_OUT:B_OUT + N_OUT]
+        self.steering = bool(buf[B_STEER] > 0.0)
 
     def terms(self, t, ref, p, q, v, w) -> GeometricTerms:
         """Every signal at one state (copies): errors, F and its derivatives, b1d, R_d, Ω_d, Ω̇_d, e_R, e_Ω.

@@ -33,6 +33,7 @@ from .controller import (
     Rho2Box,
     Rho2Published,
 )
+from .native_abi import LAW_SIGNATURE, at
 
 __all__ = ["FastController"]
 
@@ -552,6 +553,22 @@ class FastController(Controller):
                        self.out, self.Y1, self.phi_b, self.Y2)
         return float(self.out[O_U1]), self.out[O_U2:O_U2 + 3]
 
+    def native(self):
+        """``(address, buffer, finish)`` of :mod:`.native_abi`: :func:`native_law` with this law's
+        parameters; ``finish`` copies the last update's signals back to ``out``, ``Y1``, ``φb``, ``Y2``."""
+        buf = np.zeros(N_BUF)
+        buf[B_CFG:B_CFG + N_CFG] = self.cfg
+        buf[B_TH1:B_TH1 + 6] = self.theta1_hat
+        buf[B_TH2:B_TH2 + N_THETA2] = self.theta2_hat
+        buf[B_DELTA2:B_DELTA2 + N_THETA2] = self.delta2
+        return native_law.address, buf, self._native_finish
+
+    def _native_finish(self, buf: np.ndarray) -> None:
+        self.out[:] = buf[B_OUT:B_OUT + N_OUT]
+        self.Y1[:] = buf[B_Y1:B_Y1 + 18].reshape(3, 6)
+        self.phi_b[:] = buf[B_PHIB:B_PHIB + 18].reshape(3, 6)
+        self.Y2[:] = buf[B_Y2:B_Y2 + 3 * N_THETA2].reshape(3, N_THETA2)
+
     def terms(self, t, p, q, v, w, sample=None) -> ControlTerms:
         traj = sample if sample is not None else self.trajectory(t)
         s = self._sample
@@ -593,3 +610,32 @@ def vector_field_kernel(x, u1, u2, M, J, h, g, out):
     out[10] = (-(v1 * m2 - v2 * m1) - (w1 * j2 - w2 * j1) - (g[0] + g[1] * abs(w0)) * w0 + u2[0]) / J[0]
     out[11] = (-(v2 * m0 - v0 * m2) - (w2 * j0 - w0 * j2) - (g[2] + g[3] * abs(w1)) * w1 + u2[1]) / J[1]
     out[12] = (-(v0 * m1 - v1 * m0) - (w0 * j1 - w1 * j0) - (g[4] + g[5] * abs(w2)) * w2 + u2[2]) / J[2]
+
+
+# -- the law for the native closed loop (:mod:`.native_abi`) -----------------------------------
+# buffer: cfg | θ̂1 (6) | θ̂2 (23) | δ2 (23) | out | Y1 (3×6) | φb (3×6) | Y2 (3×23)
+B_CFG = 0
+B_TH1 = B_CFG + N_CFG
+B_TH2 = B_TH1 + 6
+B_DELTA2 = B_TH2 + N_THETA2
+B_OUT = B_DELTA2 + N_THETA2
+B_Y1 = B_OUT + N_OUT
+B_PHIB = B_Y1 + 18
+B_Y2 = B_PHIB + 18
+N_BUF = B_Y2 + 3 * N_THETA2
+
+
+@numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)
+def native_law(t, ref, x, buf, u):
+    """:func:`control_kernel` behind the C calling convention of :mod:`.native_abi`."""
+    r = numba.carray(ref, (4, 3))
+    xs = numba.carray(x, (13,))
+    out = numba.carray(at(buf, B_OUT), (N_OUT,))
+    control_kernel(r, xs[0:3], xs[3:7], xs[7:10], xs[10:13], numba.carray(at(buf, B_CFG), (N_CFG,)),
+                   numba.carray(at(buf, B_TH1), (6,)), numba.carray(at(buf, B_TH2), (N_THETA2,)),
+                   numba.carray(at(buf, B_DELTA2), (N_THETA2,)), out, numba.carray(at(buf, B_Y1), (3, 6)),
+                   numba.carray(at(buf, B_PHIB), (3, 6)), numba.carray(at(buf, B_Y2), (3, N_THETA2)))
+    u[0] = out[O_U1]
+    u[1] = out[O_U2]
+    u[2] = out[O_U2 + 1]
+    u[3] = out[O_U2 + 2]

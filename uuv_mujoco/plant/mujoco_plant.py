@@ -27,6 +27,7 @@ its own calls raised in ``mujoco_messages`` and quotes them in the :class:`Plant
 
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
 import mujoco
@@ -248,6 +249,36 @@ class MujocoPlant:
         if self._status[1] != 0.0 or self._warnings.sum() != before:
             self._raise_fault(t0)
 
+    def native_handles(self) -> dict:
+        """What a compiled loop (:mod:`uuv_mujoco.plant.native_loop`) needs to step this plant:
+        MuJoCo's addresses, the free joint's qpos/qvel, ``ctrl`` and the actuator indices, the
+        warning counters, the passive callback's status, and where to check the callback is ours
+        (``cb_addr`` 0 where MuJoCo's global cannot be read: then :meth:`step_checks` does it)."""
+        from .native_loop import mj_step_address
+
+        raw = passive._RAW  # MuJoCo's mjcb_passive global (None where it could not be found)
+        word = ctypes.addressof(raw) if raw is not None else 0
+        return dict(step_fn=mj_step_address(), m=int(self.model._address), d=int(self.data._address),
+                    qpos=self._qpos, qvel=self._qvel, ctrl=self._ctrl, act=self._act.astype(np.int64),
+                    warnings=self._warnings, pstatus=self._status, cb_addr=word, cb_ours=int(self._cb_ours))
+
+    def step_checks(self) -> None:
+        """The checks :meth:`step` makes before stepping: the plant is open and the callback ours."""
+        self._check_open()
+        if self._cb_word[0] != self._cb_ours:
+            self._callback_replaced()
+
+    def run_native(self, kernel, *args):
+        """``kernel(*args)``: a compiled loop stepping this plant; MuJoCo's warnings raised meanwhile
+        are this plant's, as in :meth:`step` (this is the Python frame that calls MuJoCo). The
+        kernel checks the passive callback itself before each step (``native_handles()['cb_addr']``)."""
+        self._check_open()
+        return kernel(*args)
+
+    def raise_fault(self, t0: float):
+        """The :class:`PlantError` :meth:`step` raises for a fault in the step from ``t0``."""
+        self._raise_fault(t0)
+
     def _raise_fault(self, t0: float):
         qpos, qvel = np.array(self._qpos), np.array(self._qvel)
         bad = [n for n, x in (("p", qpos[:3]), ("q", qpos[3:]), ("qvel", qvel)) if not np.all(np.isfinite(x))]
@@ -305,4 +336,4 @@ class MujocoPlant:
 
 
 # MuJoCo's warnings raised while these methods call into MuJoCo belong to the plant (``self``).
-mujoco_log.claim_calls_from(MujocoPlant.__init__, MujocoPlant.set_state, MujocoPlant.step)
+mujoco_log.claim_calls_from(MujocoPlant.__init__, MujocoPlant.set_state, MujocoPlant.step, MujocoPlant.run_native)

@@ -1,0 +1,215 @@
+"""The closed loop of a MuJoCo run, compiled: control updates without returning to Python.
+
+:func:`loop_chunk` does, for control updates k0 ≤ k < k1, what the Python loop of
+:func:`uuv_mujoco.closed_loop.run` does for each (and in the same order, so the two give the
+same rows bit for bit: ``tests/test_native_loop.py``):
+
+1. read qpos/qvel and convert them to x = [p, q, v, ω] (:func:`~.frames.paper_state_into`);
+2. stop if x exploded (:func:`~.frames.exploded`), logging that state;
+3. sample p_d, ṗ_d, p̈_d, p⃛_d at t_k (:func:`~uuv_mujoco.paper.trajectory.sample_kernel`);
+4. add the sensor noise (drawn beforehand by the caller, from the scenario's seeded generator,
+   in the order the Python loop draws it) and evaluate the law through its C function pointer
+   (:mod:`uuv_mujoco.paper.native_abi`);
+5. log the row every ``log_every`` updates, at the last and at a non-finite input (then stop);
+6. keep the input peaks and the saturation counts;
+7. check that MuJoCo's passive callback is still ours, write ``ctrl`` and call MuJoCo's own
+   ``mj_step`` (through its C entry point) ``every`` times; stop if the passive callback saw a
+   non-finite state or MuJoCo warned.
+
+It runs with the GIL released (numba ``nogil``), so several runs on threads of one process step
+in parallel. MuJoCo's warnings still reach the plant that caused them: the binding's warning
+hook takes the GIL, and :meth:`MujocoPlant.run_native` is the Python frame calling MuJoCo.
+A MuJoCo *error* (``mju_error``: an internal failure such as an exhausted arena, which the
+vehicle scenes cannot reach) is not turned into a Python exception inside this loop; MuJoCo's
+own handler deals with it as in any program that calls MuJoCo from C.
+
+Return codes (:data:`DONE` …): the chunk ran to k1 (or the run reached its final update), the
+state exploded at update k, the input was not finite at k, the step from t_k faulted, or the
+passive callback had been replaced before the step from t_k (nothing stepped).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib
+import sys
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from ..paper.trajectory import sample_kernel
+from .frames import exploded, paper_state_into
+
+__all__ = ["loop_chunk", "mj_step_address", "DONE", "EXPLODED", "NONFINITE_INPUT", "STEP_FAULT",
+           "CALLBACK_REPLACED", "P_U1_MAX", "P_U1_MIN", "P_U2_MAX", "P_N", "P_SAT", "N_PEAKS"]
+
+DONE, EXPLODED, NONFINITE_INPUT, STEP_FAULT, CALLBACK_REPLACED = 0, 1, 2, 3, 4
+# peaks: max |u1|, min u1, max |u2_i|, updates counted, saturation counts (4)
+P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT = 0, 1, 2, 3, 4
+N_PEAKS = 8
+
+
+@intrinsic
+def _call_step(typingctx, fn, m, d):
+    """``((void (*)(mjModel*, mjData*)) fn)(m, d)``: MuJoCo's ``mj_step`` by its address."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        vp = ir.IntType(8).as_pointer()
+        f = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [vp, vp]).as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], vp), builder.inttoptr(args[2], vp)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _call_law(typingctx, fn, t, ref, x, buf, u):
+    """The law's C function (:data:`uuv_mujoco.paper.native_abi.LAW_SIGNATURE`) by its address;
+    ``ref``, ``x``, ``buf``, ``u`` are addresses of float64 arrays."""
+    sig = types.void(types.int64, types.float64, types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        dp = ir.DoubleType().as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), dp, dp, dp, dp])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [args[1]] + [builder.inttoptr(a, dp) for a in args[2:]])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _load_word(typingctx, addr):
+    """The pointer-sized word at ``addr`` (MuJoCo's ``mjcb_passive``), as an int64."""
+    sig = types.int64(addr)
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        return builder.load(builder.inttoptr(args[0], i64.as_pointer()))
+
+    return sig, codegen
+
+
+@nb.njit(nogil=True, cache=True)
+def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, pstatus, cb_addr, cb_ours,
+               traj_kind, traj_prm, k0, k1, n, period, duration, every, log_every, noise, z,
+               limited, lo, hi, peaks, t, x, u, pd, row):
+    """Control updates k0 ≤ k < k1 of a run of n + 1 (module docstring); returns (code, k, row, bad).
+
+    ``z`` (k1 − k0, 9) are the standard normals of those updates (or shape (0, 9) without noise),
+    scaled by ``noise`` (9: p, v, ω per axis). Rows go to ``t, x, u, pd`` from ``row`` on.
+    """
+    xk = np.zeros(13)
+    xm = np.zeros(13)
+    sample = np.zeros((4, 3))
+    uk = np.zeros(4)
+    noisy = z.shape[0] > 0
+    sample_addr = sample.ctypes.data
+    xk_addr = xk.ctypes.data
+    xm_addr = xm.ctypes.data
+    uk_addr = uk.ctypes.data
+    buf_addr = law_buf.ctypes.data
+    for k in range(k0, k1):
+        tk = k * period if k < n else duration
+        paper_state_into(qpos, qvel, xk)
+        bad = exploded(xk)
+        if bad:
+            sample_kernel(traj_kind, traj_prm, tk, sample)
+            t[row] = tk
+            x[row] = xk
+            pd[row] = sample[0]
+            return EXPLODED, k, row + 1, bad
+        sample_kernel(traj_kind, traj_prm, tk, sample)
+        if noisy:
+            j = k - k0
+            for i in range(13):
+                xm[i] = xk[i]
+            for i in range(3):
+                xm[i] += noise[i] * z[j, i]
+            for i in range(6):
+                xm[7 + i] += noise[3 + i] * z[j, 3 + i]
+            _call_law(law_fn, tk, sample_addr, xm_addr, buf_addr, uk_addr)
+        else:
+            _call_law(law_fn, tk, sample_addr, xk_addr, buf_addr, uk_addr)
+        finite = np.isfinite(uk[0]) and np.isfinite(uk[1]) and np.isfinite(uk[2]) and np.isfinite(uk[3])
+        if k % log_every == 0 or k == n or not finite:  # the final state is always logged
+            t[row] = tk
+            x[row] = xk
+            pd[row] = sample[0]
+            for i in range(4):
+                u[row, i] = uk[i]
+            row += 1
+        if not finite:
+            return NONFINITE_INPUT, k, row, 0
+        # Peaks.add, in the same order
+        peaks[P_N] += 1.0
+        if limited:
+            for i in range(4):
+                if uk[i] < lo[i] or uk[i] > hi[i]:
+                    peaks[P_SAT + i] += 1.0
+        a = abs(uk[0])
+        if a > peaks[P_U1_MAX]:
+            peaks[P_U1_MAX] = a
+        if uk[0] < peaks[P_U1_MIN]:
+            peaks[P_U1_MIN] = uk[0]
+        b = max(abs(uk[1]), abs(uk[2]), abs(uk[3]))
+        if b > peaks[P_U2_MAX]:
+            peaks[P_U2_MAX] = b
+        if k == n:
+            return DONE, k, row, 0
+        if cb_addr != 0 and _load_word(cb_addr) != cb_ours:
+            return CALLBACK_REPLACED, k, row, 0
+        for i in range(4):
+            ctrl[act[i]] = uk[i]
+        before = 0
+        for i in range(warnings.shape[0]):
+            before += warnings[i]
+        for _ in range(every):
+            _call_step(step_fn, m, d)
+        after = 0
+        for i in range(warnings.shape[0]):
+            after += warnings[i]
+        if pstatus[1] != 0.0 or after != before:
+            return STEP_FAULT, k, row, 0
+    return DONE, k1, row, 0
+
+
+def _library_candidates():
+    """Where MuJoCo's C library can be opened: the binding's extension modules (which link it,
+    so its symbols resolve through them on Linux and macOS), then the library file itself."""
+    for module in ("mujoco._functions", "mujoco._structs"):
+        try:
+            yield importlib.import_module(module).__file__
+        except (ImportError, AttributeError):
+            continue
+    import mujoco
+
+    folder = Path(mujoco.__file__).parent
+    for pattern in ("libmujoco*.so*", "libmujoco*.dylib", "mujoco*.dll"):
+        for path in sorted(folder.glob(pattern)):
+            yield str(path)
+
+
+_MJ_STEP = None
+
+
+def mj_step_address() -> int:
+    """The address of MuJoCo's C ``mj_step`` (the very library the binding uses)."""
+    global _MJ_STEP
+    if _MJ_STEP is None:
+        for path in _library_candidates():
+            try:
+                lib = ctypes.CDLL(path)
+                _MJ_STEP = int(ctypes.cast(lib.mj_step, ctypes.c_void_p).value)
+                break
+            except (OSError, AttributeError):
+                continue
+        else:
+            raise RuntimeError("MuJoCo's C library (mj_step) was not found beside the binding "
+                               f"({sys.modules['mujoco'].__file__})")
+    return _MJ_STEP
