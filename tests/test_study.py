@@ -40,16 +40,44 @@ def test_reduced_robustness_study_completes_with_its_table_and_figures(tmp_path,
     assert "completed:" in capsys.readouterr().out
 
 
-def test_dask_local_cluster_and_local_processes_give_identical_tables(tmp_path):
+def test_threads_processes_dask_and_one_worker_give_identical_tables(tmp_path):
     st = _small()
-    local = run_study(st, tmp_path / "local", workers=2)
+    threads = run_study(st, tmp_path / "threads", workers=2)  # the default executor
+    procs = run_study(st, tmp_path / "procs", workers=2, executor="processes")
     dask = run_study(st, tmp_path / "dask", workers=2, dask_address="local")
-    assert local == dask
-    a = pq.read_table(tmp_path / "local" / "study.parquet")
-    b = pq.read_table(tmp_path / "dask" / "study.parquet")
-    assert a.equals(b)
+    serial = run_study(st, tmp_path / "serial", workers=1)
+    assert threads == procs == dask == serial
+    a = pq.read_table(tmp_path / "threads" / "study.parquet")
+    for other in ("procs", "dask", "serial"):
+        assert a.equals(pq.read_table(tmp_path / other / "study.parquet")), other
     # and a row is the same computed here, in this process
-    assert run_row(st, 3) == local[3]
+    assert run_row(st, 3) == threads[3]
+
+
+def test_a_thread_study_stops_at_a_row_it_cannot_keep(tmp_path, monkeypatch):
+    """The row log refuses a write: nothing more starts and the runs in flight stop early."""
+    import uuv_mujoco.study as study_mod
+
+    started = []
+    real = study_mod.run_row
+
+    def counting(study, j, progress=None):
+        started.append(j)
+        return real(study, j, progress=progress)
+
+    def refuse(self, row):
+        raise StudyError("the disk is full (test)")
+
+    monkeypatch.setattr(study_mod, "run_row", counting)
+    monkeypatch.setattr(study_mod._RowLog, "append", refuse)
+    with pytest.raises(StudyError, match="disk is full"):
+        run_study(_small(runs=40, duration=2.0), tmp_path, workers=2)
+    assert len(started) <= 2 + 2 * 2, started  # the first rows and the window, not all 40
+
+
+def test_an_unknown_executor_is_refused(tmp_path):
+    with pytest.raises(StudyError, match="executor = 'fibres'"):
+        run_study(_small(runs=1), tmp_path, executor="fibres")
 
 
 def test_an_interrupted_study_started_again_skips_the_rows_it_has(tmp_path):

@@ -337,7 +337,8 @@ def test_workers_are_capped_by_the_cores_and_the_runs_to_do(tmp_path, capsys, re
     study = tmp_path / "s.toml"
     study.write_text(Path(CI_STUDY).read_text().replace("duration = 40.0", "duration = 0.5")
                      .replace("runs = 200", "runs = 3"))
-    assert main(["study", str(study), "--workers", "1000", "--out", str(tmp_path / "out")]) == 0
+    assert main(["study", str(study), "--workers", "1000", "--executor", "processes", "--out",
+                 str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
     expected = min(_cores(), 3)
     assert recording_pool["max_workers"] == ([] if expected == 1 else [expected]), recording_pool
@@ -347,7 +348,7 @@ def test_workers_are_capped_by_the_cores_and_the_runs_to_do(tmp_path, capsys, re
 def test_local_submissions_are_a_bounded_window(tmp_path, recording_pool):
     if _cores() < 2:
         pytest.skip("needs 2 cores for a pool of 2")
-    rows = run_study(_small(runs=12, duration=0.3), tmp_path, workers=2)
+    rows = run_study(_small(runs=12, duration=0.3), tmp_path, workers=2, executor="processes")
     assert [r["run"] for r in rows] == list(range(12))
     assert 2 <= recording_pool["peak"] <= 4, recording_pool
 
@@ -410,7 +411,7 @@ def test_a_killed_studys_workers_die_with_it(tmp_path):
     _python_base(tmp_path, "hardening_law_kill", tally=tally, delay=0.05, duration=20.0)  # ~100 s a run
     study = _study(tmp_path, runs=4)
     proc = subprocess.Popen([sys.executable, "-m", "uuv_mujoco.cli", "study", str(study), "--workers", "2",
-                             "--out", str(tmp_path / "out")], cwd=tmp_path,
+                             "--executor", "processes", "--out", str(tmp_path / "out")], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     workers: set[int] = set()
     try:

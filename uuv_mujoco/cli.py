@@ -333,7 +333,7 @@ def _cmd_study(args) -> int:
     from .study import available_cores, load_study, run_study
 
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers}: must be a positive number of processes (default: all "
+        raise ValueError(f"--workers {args.workers}: must be a positive number of workers (default: all "
                          f"{available_cores()} cores)")
     st = load_study(args.file, runs=args.runs)
     folder = Path(args.out) if args.out else default_folder("out", f"study-{st.name}")
@@ -351,7 +351,8 @@ def _study_into(out, args, st, run_study, study_figures, collections) -> int:
     def notify(message):
         print(f"study {st.name}: {message}", flush=True)
 
-    rows = run_study(st, out, workers=args.workers, dask_address=args.dask, progress=progress, notify=notify)
+    rows = run_study(st, out, workers=args.workers, dask_address=args.dask, progress=progress, notify=notify,
+                     executor=args.executor)
     bar.close()
     wall = time.perf_counter() - t0
     if len(st.variants) > 1:
@@ -444,7 +445,10 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="many runs drawn around a scenario: a table and summary figures")
     st.add_argument("file", help="a study .toml file (see uuv_mujoco/studies/)")
     st.add_argument("--out", default=None, help="output folder (default out/study-NAME); rows already there are kept")
-    st.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    st.add_argument("--workers", type=int, default=None, help="local threads or processes (default: all cores)")
+    st.add_argument("--executor", choices=("threads", "processes"), default="threads",
+                    help="threads of one process (default; the compiled loop runs without the GIL) or processes "
+                         "(for a controller written in Python)")
     st.add_argument("--dask", default=None, metavar="ADDRESS",
                     help="run on a Dask cluster: a scheduler address, or 'local' for a LocalCluster")
     st.add_argument("--runs", type=int, default=None, help="override the file's number of runs")

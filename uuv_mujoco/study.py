@@ -43,9 +43,15 @@ The row log, ``rows.jsonl`` in the output folder, is what makes a study resumabl
   bad line before the last is an error naming the file and the line.
 - A row that cannot be written (a full disk...) stops the study at once, naming the file; the
   rows written so far are kept.
+- Rows run on threads of the study's own process by default: the native closed loop
+  (:mod:`uuv_mujoco.plant.native_loop`) releases the GIL, so the compiled laws step in
+  parallel, with no interpreter start-up, imports or JIT per worker and no pickled rows.
+  ``executor="processes"`` (a controller written in Python holds the GIL) and Dask remain;
+  every executor gives the same table.
 - Local workers are at most the cores (and the runs still to do); at most two runs per worker
-  are submitted ahead, so a study of millions of runs does not queue them all; a worker exits
-  within a second of its study's process dying (it watches its parent).
+  are submitted ahead, so a study of millions of runs does not queue them all; a process worker
+  exits within a second of its study's process dying (it watches its parent); a thread's run
+  stops at its next progress check (about every 1 % of the run) once the study stops.
 """
 
 from __future__ import annotations
@@ -57,7 +63,8 @@ import json
 import math
 import os
 import sys
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+import threading
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
@@ -482,9 +489,10 @@ def draw_scenario(study: Study, i: int) -> tuple[Scenario, dict]:
     return base.replace(**changes), row
 
 
-def run_row(study: Study, j: int) -> dict:
+def run_row(study: Study, j: int, progress=None) -> dict:
     """Row ``j`` of the table: draw ``j // len(variants)`` run under variant ``j % len(variants)``
-    (the same draw, seeds included, for every variant), and the run's outcome."""
+    (the same draw, seeds included, for every variant), and the run's outcome. ``progress`` goes
+    to :func:`~uuv_mujoco.closed_loop.run` (it changes nothing in the row)."""
     from .closed_loop import run  # imported here: workers import this module first
 
     i, m = divmod(j, len(study.variants))
@@ -496,7 +504,7 @@ def run_row(study: Study, j: int) -> dict:
         from .plant.model_file import vehicle_limits
 
         sc = sc.replace(limits=vehicle_limits(sc.vehicle))
-    res = run(sc, controller=_variant_controller(name, sc))
+    res = run(sc, controller=_variant_controller(name, sc), progress=progress)
     row.update(run=j, draw=i, controller=name or res.controller, limits=lim)
     s = res.summary()
     sat = s["saturation_fraction"]
@@ -654,18 +662,27 @@ def available_cores() -> int:
     return os.cpu_count() or 1
 
 
-def run_study(study: Study, out: Path, workers: int | None = None, dask_address: str | None = None,
-              progress=None, notify=None) -> list[dict]:
-    """Run the study's missing rows (local processes, or a Dask cluster) and write the table.
+#: where a study's rows run (:func:`run_study`)
+EXECUTORS = ("threads", "processes")
 
-    ``workers``: local processes (None: all cores); at most the cores and the runs still to do.
-    ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of ``workers``
-    processes. ``progress(done, runs)`` after each row; ``notify(message)`` says when the workers
-    asked for were capped. Returns the rows by index.
+
+def run_study(study: Study, out: Path, workers: int | None = None, dask_address: str | None = None,
+              progress=None, notify=None, executor: str = "threads") -> list[dict]:
+    """Run the study's missing rows (local threads or processes, or a Dask cluster) and write the table.
+
+    ``executor``: ``"threads"`` (the default: threads of this process; the native closed loop
+    releases the GIL, so runs of the compiled laws step in parallel; a controller written in
+    Python holds the GIL and gains nothing: use processes for it) or ``"processes"``.
+    ``workers``: local threads or processes (None: all cores); at most the cores and the runs
+    still to do. ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of
+    ``workers`` processes. ``progress(done, runs)`` after each row; ``notify(message)`` says when
+    the workers asked for were capped. Returns the rows by index: the same for every executor.
     """
     cores = available_cores()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise StudyError(f"workers = {workers!r}: must be a positive number of processes (None: all {cores} cores)")
+        raise StudyError(f"workers = {workers!r}: must be a positive number of workers (None: all {cores} cores)")
+    if executor not in EXECUTORS:
+        raise StudyError(f"executor = {executor!r}: must be one of {EXECUTORS}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = _RowLog(out / "rows.jsonl", study)
@@ -688,6 +705,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, dask_address:
         elif todo and n_workers == 1:
             for i in todo:
                 keep(run_row(study, i))
+        elif todo and executor == "threads":
+            _run_threads(study, todo, n_workers, keep)
         elif todo:
             _run_pool(study, todo, n_workers, keep)
     finally:
@@ -724,6 +743,42 @@ def _run_pool(study, todo, n_workers, keep):
             pool.shutdown(wait=True)
         else:
             _abandon(pool)
+
+
+class _Stopped(Exception):
+    """Raised inside a thread's run when the study stops (a row could not be kept, Ctrl-C)."""
+
+
+def _threaded_row(study, i, stop: threading.Event) -> dict:
+    def check(_t):
+        if stop.is_set():
+            raise _Stopped
+
+    if stop.is_set():
+        raise _Stopped
+    return run_row(study, i, progress=check)
+
+
+def _run_threads(study, todo, n_workers, keep):
+    """Threads of this process, with the process pool's window; on any error nothing more starts
+    and the runs in flight stop at their next progress check (about every 1 % of a run)."""
+    stop = threading.Event()
+    pool = ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="uuv-mujoco study")
+    window = WINDOW_PER_WORKER * n_workers
+    indices = iter(todo)
+    pending = set()
+    try:
+        pending.update(pool.submit(_threaded_row, study, i, stop) for i in itertools.islice(indices, window))
+        while pending:
+            ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in ready:
+                pending.discard(fut)
+                keep(fut.result())
+            pending.update(pool.submit(_threaded_row, study, i, stop)
+                           for i in itertools.islice(indices, window - len(pending)))
+    finally:
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _abandon(pool: ProcessPoolExecutor) -> None:
