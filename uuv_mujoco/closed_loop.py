@@ -614,6 +614,22 @@ def monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, 
     ``law`` is the paper's controller that drove the run (its gains, M, estimates and bounding
     functions are the theorem's; its form does not matter: the monitors use the continuous
     law's definitions), or a scenario of the paper's law. ``trajectory`` is the p_d the run
+    tracked (default: the law's, or the scenario's). Every row in one compiled pass
+    (:func:`uuv_mujoco.monitors.batched_monitors`); :func:`monitors_reference` is the same,
+    row by row in Python (``tests/test_monitor_kernel.py`` compares them).
+    """
+    from .monitors import batched_monitors
+
+    return batched_monitors(law, vehicle, t, x, trajectory)
+
+
+def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
+                       trajectory=None) -> tuple[dict, dict]:
+    """:func:`monitors` row by row in Python: the readable reference of the compiled pass.
+
+    ``law`` is the paper's controller that drove the run (its gains, M, estimates and bounding
+    functions are the theorem's; its form does not matter: the monitors use the continuous
+    law's definitions), or a scenario of the paper's law. ``trajectory`` is the p_d the run
     tracked (default: the law's, or the scenario's).
     """
     if isinstance(law, Scenario):

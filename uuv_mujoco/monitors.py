@@ -1,0 +1,91 @@
+"""Theorem 1's monitors along a run, every row in one compiled pass.
+
+:func:`batched_monitors` returns what ``uuv_mujoco.closed_loop.monitors`` returns (the same
+dict, keys and constants; the monitors' table is in :mod:`uuv_mujoco.closed_loop`), with the
+per-row work (sampling p_d, the continuous law (7)-(31), V of (35), the margins of (14), (29)
+and (40)) done by :func:`~uuv_mujoco.paper.monitor_kernel.monitor_rows` instead of a Python loop
+over the rows. ``tests/test_monitor_kernel.py`` compares the two on every row.
+
+=========  ======================  =====  ========================================================
+symbol     code name               unit   meaning
+=========  ======================  =====  ========================================================
+t          ``t``                   s      the logged times (n,)
+x          ``x``                   mixed  the logged states (n, 13): p (m, inertial), q, v (m/s,
+                                          body), ω (rad/s, body)
+θ1, θ2     ``th1``, ``th2``        —      the true vehicle's, (3) and (28)
+θ̂1, θ̂2     ``theta1_hat``, …       —      the law's estimates
+=========  ======================  =====  ========================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .control import is_paper_law
+from .paper.controller import Controller, theta2
+from .paper.fast import N_OUT, O_U1, O_U2, O_UBAR1, FastController
+from .paper.monitor_kernel import monitor_rows, monitor_rows_sampled
+from .paper.theorem import lyapunov_bound, theorem1_constants
+from .paper.vehicle import VehicleParams
+from .scenario import Scenario
+
+__all__ = ["batched_monitors"]
+
+
+def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
+                     trajectory=None) -> tuple[dict, dict]:
+    """Theorem 1 along a run: the margins, V(t) and its bound (42), and the constants.
+
+    The arguments and the result are those of ``uuv_mujoco.closed_loop.monitors``: ``law`` is the
+    paper's controller that drove the run (the monitors use the continuous law's definitions
+    whatever its form) or a scenario of the paper's law; ``trajectory`` the p_d the run tracked
+    (default: the law's, or the scenario's). A trajectory with a packed form (``native()``) is
+    sampled inside the kernel; any other is sampled here, row by row, first.
+    """
+    if isinstance(law, Scenario):
+        trajectory = law.trajectory if trajectory is None else trajectory
+        law = law.controller(vehicle, form="continuous")
+    if not is_paper_law(law):
+        raise TypeError(f"Theorem 1's monitors are for the paper's law, not {type(law).__name__}")
+    trajectory = law.trajectory if trajectory is None else trajectory
+    mon_ctrl = FastController(law.M, law.gains, law.theta1_hat, law.theta2_hat, law.rho1, law.rho2, trajectory,
+                              dt=None, J_predict=law.J_predict)
+    th1 = vehicle.theta1
+    th2 = theta2(vehicle.J, vehicle.g, th1)
+    th1_tilde = np.asarray(mon_ctrl.theta1_hat, float) - np.asarray(th1, float)  # (14)
+    th2_tilde = np.asarray(th2, float) - np.asarray(mon_ctrl.theta2_hat, float)  # (29)
+    M, J = np.asarray(vehicle.M, float), np.ascontiguousarray(vehicle.J, float)
+    G = law.gains
+    consts = theorem1_constants(G, M, J, trajectory.speed_bound())
+    Mi = 1.0 / M
+    t = np.ascontiguousarray(t, float)
+    x = np.ascontiguousarray(x, float)
+    n = len(t)
+    V, m1, m2, m40 = (np.zeros(n) for _ in range(4))
+    out0 = np.zeros(N_OUT)
+    law_args = (mon_ctrl.cfg, mon_ctrl.theta1_hat, mon_ctrl.theta2_hat, mon_ctrl.delta2, J, Mi, float(G.delta1),
+                float(consts["eta0"]), th1_tilde, th2_tilde, V, m1, m2, m40, out0)
+    native = getattr(trajectory, "native", None)
+    if callable(native):
+        kind, prm = native()
+        monitor_rows(int(kind), np.ascontiguousarray(prm, float), t, x, *law_args)
+    else:
+        samples = np.zeros((n, 4, 3))
+        for k in range(n):
+            trajectory.sample(t[k], samples[k])
+        monitor_rows_sampled(samples, x, *law_args)
+    o = out0  # what the continuous law asks for at the initial state
+    start = {"u1_N": float(o[O_U1]), "u2_Nm": float(np.abs(o[O_U2:O_U2 + 3]).max()),
+             "demanded_w_radps": float(np.linalg.norm(o[O_UBAR1 + 1:O_UBAR1 + 3]))} if n else {}
+    bound = lyapunov_bound(t, V[0], consts["c"], consts["eps"])
+    mon = {
+        "V": V,
+        "V_bound": bound,
+        "margin_bound": bound - V,
+        "margin_rho1": m1,
+        "margin_rho2": m2,
+        "margin_eq40": m40,
+        "margin_eq41": float(2.0 * G.alpha * float(np.min(Mi)) - consts["eps3"]),
+        "start": start,
+    }
+    return mon, consts
