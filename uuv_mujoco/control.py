@@ -32,7 +32,16 @@ Optional members the loop uses when they exist:
 ``reset()``
     called once before a run starts (clear integrators, filters, counters);
 ``name``
-    a short string naming the law in summaries, figures and recordings (default: the class name).
+    a short string naming the law in summaries, figures and recordings (default: the class name);
+``native()``
+    the law compiled: ``(address, buffer, finish)``, the address of a C function ``void
+    law(double t, const double *ref, const double *x, double *buffer, double *u)`` (a numba
+    ``cfunc`` of :data:`uuv_mujoco.paper.native_abi.LAW_SIGNATURE`), its float64 parameter and
+    state buffer, and a ``finish(buffer)`` (or None) called after the run. With it, a MuJoCo run
+    goes through the native loop (:mod:`uuv_mujoco.plant.native_loop`): no return to Python
+    between updates, the GIL released. The paper's law, the nominal and the geometric laws have
+    one; ``evaluate`` must give the same numbers (the Python loop is used with
+    ``run(..., loop="python")``, and on the analytic model). See :mod:`uuv_mujoco.paper.native_abi`.
 
 Theorem 1's monitors belong to the paper's law only: :func:`is_paper_law` says whether a
 controller is it, and a run of any other law reports them as not applicable.
