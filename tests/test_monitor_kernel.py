@@ -89,7 +89,8 @@ def assert_same_monitors(law, vehicle, t, x, trajectory, what: str):
         if len(bad):
             k = bad[0]
             pytest.fail(f"{what}: {key} differs in {len(bad)} of {len(t)} rows beyond {DOT_ULPS(n):.0f}u(S + ρ), "
-                        f"first row {k} (t = {t[k]:.6g} s): {float(ref[key][k])!r} row by row, {float(new[key][k])!r} batched, "
+                        f"first row {k} (t = {t[k]:.6g} s): {float(ref[key][k])!r} row by row, "
+                        f"{float(new[key][k])!r} batched, "
                         f"|Δ| = {d[k]:.3g} > {tol[k]:.3g}")
 
 
