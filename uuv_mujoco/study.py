@@ -219,47 +219,10 @@ def _study_document(source: str, name: str) -> bytes:
 
 
 def _model_files(vehicle: str) -> list[bytes]:
-    """The scene file of ``vehicle`` and every file it names (``<include file>``, recursively, and
-    assets such as meshes), as (name, bytes) chunks; a file that cannot be found counts by its name."""
-    import xml.etree.ElementTree as ET
-
+    """The scene file of ``vehicle`` and every file it names (:func:`~uuv_mujoco.plant.model_file.scene_chunks`)."""
     from .plant import model_file
 
-    try:
-        main = Path(model_file.scene_path(vehicle))
-    except (ValueError, OSError) as exc:
-        return [f"<{vehicle}: {exc}>".encode()]
-    chunks: list[bytes] = []
-    seen: set[Path] = set()
-    asset_dirs: list[Path] = []
-
-    def visit(path: Path, label: str) -> None:
-        seen.add(path.resolve())
-        data = _file_bytes(str(path))
-        chunks.extend([label.encode(), data])
-        try:
-            root = ET.fromstring(data)
-        except ET.ParseError:
-            return
-        for el in root.iter("compiler"):
-            asset_dirs.extend(main.parent / el.get(k) for k in ("assetdir", "meshdir", "texturedir") if el.get(k))
-        for el in root.iter():
-            name = el.get("file")
-            if not name:
-                continue
-            here = [path.parent / name, main.parent / name]
-            where = here if el.tag == "include" else [d / name for d in asset_dirs] + here
-            found = next((c for c in where if c.is_file()), None)
-            if found is None:
-                chunks.extend([f"{el.tag}:{name}".encode(), b"<missing>"])
-            elif el.tag == "include":
-                if found.resolve() not in seen:
-                    visit(found, name)
-            else:
-                chunks.extend([f"{el.tag}:{name}".encode(), _file_bytes(str(found))])
-
-    visit(main, "scene")
-    return chunks
+    return model_file.scene_chunks(vehicle)
 
 
 def _module_source(ref: str, search_dir: str | None) -> bytes:

@@ -36,6 +36,7 @@ asks (``[limits] vehicle = true``); :func:`vehicle_limits` reads them in the for
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
@@ -98,12 +99,85 @@ def scene_path(vehicle: str | Path) -> Path:
 
 
 def compile_scene(vehicle: str | Path) -> mujoco.MjModel:
-    """Compile a scene file; MuJoCo's parser message is kept in the error."""
+    """Compile a scene file; MuJoCo's parser message is kept in the error.
+
+    Each call gives a model of its own (the plant changes its options). A scene compiled before
+    in this process, whose files (:func:`scene_chunks`: the scene, its includes and assets) have
+    not changed since, is copied rather than compiled again: 1 ms instead of 20-30 ms.
+    """
+    import copy
+    import hashlib
+
     path = scene_path(vehicle)
+    key = (str(Path(path).resolve()), hashlib.sha256(b"\0".join(scene_chunks(path))).hexdigest())
+    with _COMPILED_LOCK:
+        model = _COMPILED.get(key)
+    if model is None:
+        try:
+            model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as exc:
+            raise ModelFileError(f"model file {str(path)!r} does not compile: {exc}") from exc
+        with _COMPILED_LOCK:
+            if len(_COMPILED) >= _COMPILED_MAX:
+                _COMPILED.pop(next(iter(_COMPILED)))
+            _COMPILED[key] = model
+    return copy.copy(model)
+
+
+_COMPILED: dict = {}  # (resolved path, digest of its files) -> the compiled model, never handed out
+_COMPILED_MAX = 16
+_COMPILED_LOCK = threading.Lock()
+
+
+def _file_bytes(path: str) -> bytes:
+    """A file's bytes; for what is not a readable file, its name."""
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
-    except ValueError as exc:
-        raise ModelFileError(f"model file {str(path)!r} does not compile: {exc}") from exc
+        return Path(path).read_bytes()
+    except (OSError, ValueError):
+        return f"<not a file: {path}>".encode()
+
+
+def scene_chunks(vehicle: str | Path) -> list[bytes]:
+    """The scene file of ``vehicle`` and every file it names (``<include file>``, recursively, and
+    assets such as meshes), as (name, bytes) chunks; a file that cannot be found counts by its name."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        main = Path(scene_path(vehicle))
+    except (ValueError, OSError) as exc:
+        return [f"<{vehicle}: {exc}>".encode()]
+    chunks: list[bytes] = []
+    seen: set[Path] = set()
+    asset_dirs: list[Path] = []
+
+    def visit(path: Path, label: str) -> None:
+        seen.add(path.resolve())
+        data = _file_bytes(str(path))
+        chunks.extend([label.encode(), data])
+        try:
+            root = ET.fromstring(data)
+        except ET.ParseError:
+            return
+        for el in root.iter("compiler"):
+            asset_dirs.extend(main.parent / el.get(k) for k in ("assetdir", "meshdir", "texturedir") if el.get(k))
+        for el in root.iter():
+            name = el.get("file")
+            if not name:
+                continue
+            here = [path.parent / name, main.parent / name]
+            where = here if el.tag == "include" else [d / name for d in asset_dirs] + here
+            found = next((c for c in where if c.is_file()), None)
+            if found is None:
+                chunks.extend([f"{el.tag}:{name}".encode(), b"<missing>"])
+            elif el.tag == "include":
+                if found.resolve() not in seen:
+                    visit(found, name)
+            else:
+                chunks.extend([f"{el.tag}:{name}".encode(), _file_bytes(str(found))])
+
+    visit(main, "scene")
+    return chunks
+
 
 
 def _id(model: mujoco.MjModel, objtype, name: str, what: str, path: str) -> int:
