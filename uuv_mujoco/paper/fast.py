@@ -33,6 +33,7 @@ from .controller import (
     Rho2Box,
     Rho2Published,
 )
+from . import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .native_abi import LAW_SIGNATURE, at
 
 __all__ = ["FastController"]
@@ -333,18 +334,48 @@ def _solve_z_plus(b, D, rho, eps, sigma, out):
         out[i] = b[i] / (D[i] + g)
 
 
+# -- the kernel: no temporaries -----------------------------------------------------------------
+# Every vector of the law is a 3-tuple of floats (registers once compiled), never an array: no
+# allocation, no BLAS call. Each component is formed by the operations of the array expression it
+# replaces, in the same order (the products Rᵀx, Lv̇ and Y2θ̂2 are summed left to right), and the
+# scalar helpers below carry those expressions' text.
+
+
 @numba.njit(cache=True, inline="always")
 def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """a × b for 3-tuples (or 3-arrays), as a 3-tuple."""
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
-@numba.njit(cache=True)
-def _dX(vdot, M, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K,
+@numba.njit(cache=True, inline="always")
+def _rot_t(Rt, x0, x1, x2):
+    """Rᵀ x for Rᵀ a row-major 9-tuple: each row summed left to right."""
+    return (Rt[0] * x0 + Rt[1] * x1 + Rt[2] * x2,
+            Rt[3] * x0 + Rt[4] * x1 + Rt[5] * x2,
+            Rt[6] * x0 + Rt[7] * x1 + Rt[8] * x2)
+
+
+@numba.njit(cache=True, inline="always")
+def _X_i(alpha, Mi, ev, a2, a1, Mi_ep, Yth, K, r_fb):
+    """One component of the bracket X of (21)."""
+    return -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi_ep + Yth - K * r_fb
+
+
+@numba.njit(cache=True, inline="always")
+def _dX_i(alpha, Mi, dev, da2, da1, dep, slope_h, vdot, dK, r_fb, K, dfb):
+    """One component of Ẋ, eq. (27)."""
+    return -alpha * Mi * dev + da2 - alpha * (Mi - 1.0) * da1 - Mi * dep + slope_h * vdot - dK * r_fb - K * dfb
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dX(vdot, M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K,
         r_fb, fb_s, sq, beta, dt, c_dt):
-    """d/dt of the bracket X of (21) for a given v̇ (affine in v̇; no ω̇ appears), eq. (27)."""
-    Mi = 1.0 / M
-    dev = M * vdot - da1
-    dr = dev + alpha * dep
+    """d/dt of the bracket X of (21) for a given v̇ (affine in v̇; no ω̇ appears), eq. (27).
+
+    Every vector argument, and the result, is a 3-tuple.
+    """
+    dev = (M[0] * vdot[0] - da1[0], M[1] * vdot[1] - da1[1], M[2] * vdot[2] - da1[2])
+    dr = (dev[0] + alpha * dep[0], dev[1] + alpha * dep[1], dev[2] + alpha * dep[2])
     ds = (v[0] * vdot[0] + v[1] * vdot[1] + v[2] * vdot[2]) / nvs  # (25)
     dN = 2.0 * rho1_s * drho1_s * ds
     gam_v = dN / Dn - N * drho1_m * ds * (fb_s - sq) / (Dn * Dn)
@@ -353,47 +384,69 @@ def _dX(vdot, M, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m
         dfb = dr
         dm = (r_fb[0] * dfb[0] + r_fb[1] * dfb[1] + r_fb[2] * dfb[2]) / fb_s
     else:
-        db = dr / dt - Mi * dep
+        db = (dr[0] / dt - Mi[0] * dep[0], dr[1] / dt - Mi[1] * dep[1], dr[2] / dt - Mi[2] * dep[2])
         dm = c_dt * (r_fb[0] * db[0] + r_fb[1] * db[1] + r_fb[2] * db[2] - fb_q * gam_v) / (fb_s - c_dt * fb_q * beta)
-        dfb = c_dt * (db - (gam_v - beta * dm) * r_fb)
+        g = gam_v - beta * dm
+        dfb = (c_dt * (db[0] - g * r_fb[0]), c_dt * (db[1] - g * r_fb[1]), c_dt * (db[2] - g * r_fb[2]))
     dK = gam_v - beta * dm
-    return -alpha * Mi * dev + da2 - alpha * (Mi - 1.0) * da1 - Mi * dep + slope_h * vdot - dK * r_fb - K * dfb
+    return (_dX_i(alpha, Mi[0], dev[0], da2[0], da1[0], dep[0], slope_h[0], vdot[0], dK, r_fb[0], K, dfb[0]),
+            _dX_i(alpha, Mi[1], dev[1], da2[1], da1[1], dep[1], slope_h[1], vdot[1], dK, r_fb[1], K, dfb[1]),
+            _dX_i(alpha, Mi[2], dev[2], da2[2], da1[2], dep[2], slope_h[2], vdot[2], dK, r_fb[2], K, dfb[2]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def _phi_b_columns(phi_b, j, L0j, L1j, L2j, Mij, vj):
+    """Columns 2j, 2j + 1 of φb = −L M⁻¹ Y1 (Y1's only entries in those columns: row j, v_j and |v_j| v_j)."""
+    y_lin = vj
+    y_quad = abs(vj) * vj
+    phi_b[0, 2 * j] = -(L0j * Mij * y_lin)
+    phi_b[1, 2 * j] = -(L1j * Mij * y_lin)
+    phi_b[2, 2 * j] = -(L2j * Mij * y_lin)
+    phi_b[0, 2 * j + 1] = -(L0j * Mij * y_quad)
+    phi_b[1, 2 * j + 1] = -(L1j * Mij * y_quad)
+    phi_b[2, 2 * j + 1] = -(L2j * Mij * y_quad)
+
+
+@numba.njit(cache=True, inline="always")
+def _row_dot(Y, i, th):
+    """(Y θ)_i summed left to right."""
+    acc = 0.0
+    for j in range(Y.shape[1]):
+        acc += Y[i, j] * th[j]
+    return acc
+
+
+@numba.njit(cache=True, error_model="numpy")
 def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y2):
     """Eqs. (7)-(31) at one state; writes ``out``, Y1 (3, 6), φb (3, 6), Y2 (3, 23).
 
-    ``sample`` is (4, 3): p_d, ṗ_d, p̈_d, p⃛_d (inertial).
+    ``sample`` is (4, 3): p_d, ṗ_d, p̈_d, p⃛_d (inertial). Allocates nothing (see above); the
+    z⁺ solve's two vector arguments are staged in ``out``'s u2 and φa slots, written after it.
+    Divisions follow IEEE (numba's numpy error model): a degenerate state gives inf or nan
+    outputs, in the Python loop and the native one alike, never an exception.
     """
-    M = cfg[C_M:C_M + 3]
-    Mi = 1.0 / M
+    M = (cfg[C_M], cfg[C_M + 1], cfg[C_M + 2])
+    Mi = (1.0 / M[0], 1.0 / M[1], 1.0 / M[2])
     kr, kz, alpha, d1 = cfg[C_KR], cfg[C_KZ], cfg[C_ALPHA], cfg[C_DELTA1]
     sigma, eps1, eps2, dt = cfg[C_SIGMA], cfg[C_EPS1], cfg[C_EPS2], cfg[C_DT]
     sq = math.sqrt(sigma)
-    # R(q) of (2), sign corrected
+    vv = (v[0], v[1], v[2])
+    ww = (w[0], w[1], w[2])
+    # R(q) of (2), sign corrected; Rt = Rᵀ, row-major
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    Rt = np.empty((3, 3))  # Rᵀ
-    Rt[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    Rt[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    Rt[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    Rt[1, 0] = 2.0 * (q1 * q2 - q0 * q3)
-    Rt[0, 1] = 2.0 * (q1 * q2 + q0 * q3)
-    Rt[2, 0] = 2.0 * (q1 * q3 + q0 * q2)
-    Rt[0, 2] = 2.0 * (q1 * q3 - q0 * q2)
-    Rt[2, 1] = 2.0 * (q2 * q3 - q0 * q1)
-    Rt[1, 2] = 2.0 * (q2 * q3 + q0 * q1)
-    ep = Rt @ (p - sample[0])  # (7)
-    a1 = Rt @ sample[1]
-    a2 = Rt @ sample[2]
-    a3 = Rt @ sample[3]
-    ev = M * v - a1  # (9)
-    r = ev + alpha * ep  # (11)
-    r[0] += d1
+    Rt = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2.0 * (q1 * q2 + q0 * q3), 2.0 * (q1 * q3 - q0 * q2),
+          2.0 * (q1 * q2 - q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2.0 * (q2 * q3 + q0 * q1),
+          2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
+    ep = _rot_t(Rt, p[0] - sample[0, 0], p[1] - sample[0, 1], p[2] - sample[0, 2])  # (7)
+    a1 = _rot_t(Rt, sample[1, 0], sample[1, 1], sample[1, 2])
+    a2 = _rot_t(Rt, sample[2, 0], sample[2, 1], sample[2, 2])
+    a3 = _rot_t(Rt, sample[3, 0], sample[3, 1], sample[3, 2])
+    ev = (M[0] * vv[0] - a1[0], M[1] * vv[1] - a1[1], M[2] * vv[2] - a1[2])  # (9)
+    r = (ev[0] + alpha * ep[0] + d1, ev[1] + alpha * ep[1], ev[2] + alpha * ep[2])  # (11)
     for i in range(3):
         Y1[i, 2 * i] = v[i]
         Y1[i, 2 * i + 1] = abs(v[i]) * v[i]
-    nvs = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2 + sigma)  # (22)
+    nvs = math.sqrt(vv[0] ** 2 + vv[1] ** 2 + vv[2] ** 2 + sigma)  # (22)
     nvm = nvs - sq
     nrs = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2 + sigma)
     nrm = nrs - sq
@@ -401,58 +454,71 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     P0, P1, P2 = cfg[C_RHO1_P], cfg[C_RHO1_P + 1], cfg[C_RHO1_P + 2]
     rho1_s, drho1_s = _rho1(k1, P0, P1, P2, nvs)
     rho1_m, drho1_m = _rho1(k1, P0, P1, P2, nvm)
-    rho1_v, _ = _rho1(k1, P0, P1, P2, math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2))
+    rho1_v, _ = _rho1(k1, P0, P1, P2, math.sqrt(vv[0] ** 2 + vv[1] ** 2 + vv[2] ** 2))
     N = rho1_s * rho1_s
-    Mi_ep = Mi * ep
+    Mi_ep = (Mi[0] * ep[0], Mi[1] * ep[1], Mi[2] * ep[2])
     if dt == 0.0:
-        r_fb = r.copy()
+        r_fb = r
         Dn = rho1_m * nrm + eps1
     else:
-        b = r / dt - Mi_ep
+        b = (r[0] / dt - Mi_ep[0], r[1] / dt - Mi_ep[1], r[2] / dt - Mi_ep[2])
         nb = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
         s_plus = _solve_r_plus(nb, 1.0 / dt + kr, N, rho1_m, eps1, sigma)
-        r_fb = b * (s_plus / nb) if nb > 0.0 else np.zeros(3)
+        if nb > 0.0:
+            f = s_plus / nb
+            r_fb = (b[0] * f, b[1] * f, b[2] * f)
+        else:
+            r_fb = (0.0, 0.0, 0.0)
         # ‖r⁺‖_m as the solve uses it, without cancellation: s²/(√(s² + σ) + √σ)
         Dn = rho1_m * (s_plus * s_plus / (math.sqrt(s_plus * s_plus + sigma) + sq)) + eps1
     K = kr + N / Dn
-    Yth = np.empty(3)
-    for i in range(3):
-        Yth[i] = th1[2 * i] * v[i] + th1[2 * i + 1] * abs(v[i]) * v[i]
-    X = -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi_ep + Yth - K * r_fb  # bracket of (21)
-    ubar1 = np.array([X[0], -X[2] / d1, X[1] / d1])  # B_μ⁻¹ X (17)
-    u1 = ubar1[0] + w[0]  # (18)
-    z = np.array([w[0], w[1] - ubar1[1], w[2] - ubar1[2]])  # (20)
+    Yth = (th1[0] * vv[0] + th1[1] * abs(vv[0]) * vv[0], th1[2] * vv[1] + th1[3] * abs(vv[1]) * vv[1],
+           th1[4] * vv[2] + th1[5] * abs(vv[2]) * vv[2])
+    X = (_X_i(alpha, Mi[0], ev[0], a2[0], a1[0], Mi_ep[0], Yth[0], K, r_fb[0]),  # bracket of (21)
+         _X_i(alpha, Mi[1], ev[1], a2[1], a1[1], Mi_ep[1], Yth[1], K, r_fb[1]),
+         _X_i(alpha, Mi[2], ev[2], a2[2], a1[2], Mi_ep[2], Yth[2], K, r_fb[2]))
+    ubar1 = (X[0], -X[2] / d1, X[1] / d1)  # B_μ⁻¹ X (17)
+    u1 = ubar1[0] + ww[0]  # (18)
+    z = (ww[0], ww[1] - ubar1[1], ww[2] - ubar1[2])  # (20)
 
-    dep = -_cross(w, ep) + v - a1
-    da1 = -_cross(w, a1) + a2
-    da2 = -_cross(w, a2) + a3
-    slope_h = np.empty(3)
-    for i in range(3):
-        slope_h[i] = th1[2 * i] + 2.0 * th1[2 * i + 1] * abs(v[i])
+    c = _cross(ww, ep)
+    dep = (-c[0] + vv[0] - a1[0], -c[1] + vv[1] - a1[1], -c[2] + vv[2] - a1[2])
+    c = _cross(ww, a1)
+    da1 = (-c[0] + a2[0], -c[1] + a2[1], -c[2] + a2[2])
+    c = _cross(ww, a2)
+    da2 = (-c[0] + a3[0], -c[1] + a3[1], -c[2] + a3[2])
+    slope_h = (th1[0] + 2.0 * th1[1] * abs(vv[0]), th1[2] + 2.0 * th1[3] * abs(vv[1]),
+               th1[4] + 2.0 * th1[5] * abs(vv[2]))
     fb_s = math.sqrt(r_fb[0] ** 2 + r_fb[1] ** 2 + r_fb[2] ** 2 + sigma)
     beta = N * rho1_m / (Dn * Dn)
     c_dt = 0.0 if dt == 0.0 else 1.0 / (1.0 / dt + K)
-    zero = np.zeros(3)
-    x0 = _dX(zero, M, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K,
-             r_fb, fb_s, sq, beta, dt, c_dt)
-    L = np.empty((3, 3))
-    for j in range(3):
-        e = np.zeros(3)
-        e[j] = 1.0
-        col = _dX(e, M, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K,
-                  r_fb, fb_s, sq, beta, dt, c_dt) - x0
-        for i in range(3):
-            L[i, j] = col[i]
+    # Ẋ = x0 + L v̇: x0 at v̇ = 0, the columns of L from v̇ = e_j
+    x0 = _dX((0.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    col = _dX((1.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+              K, r_fb, fb_s, sq, beta, dt, c_dt)
+    L00, L10, L20 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
+    col = _dX((0.0, 1.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+              K, r_fb, fb_s, sq, beta, dt, c_dt)
+    L01, L11, L21 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
+    col = _dX((0.0, 0.0, 1.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+              K, r_fb, fb_s, sq, beta, dt, c_dt)
+    L02, L12, L22 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
     # v̇ = a0 − M⁻¹Y1θ1, a0 = M⁻¹(−S(ω)Mv + B1u1), from (5)
-    a0 = -_cross(w, M * v) * Mi
-    a0[0] += u1 * Mi[0]
-    phi_a = x0 + L @ a0
-    for i in range(3):
-        for j in range(6):
-            phi_b[i, j] = -(L[i, j // 2] * Mi[j // 2] * Y1[j // 2, j])
+    Mv = (M[0] * vv[0], M[1] * vv[1], M[2] * vv[2])
+    c = _cross(ww, Mv)
+    a0 = (-c[0] * Mi[0] + u1 * Mi[0], -c[1] * Mi[1], -c[2] * Mi[2])
+    phi_a = (x0[0] + (L00 * a0[0] + L01 * a0[1] + L02 * a0[2]),
+             x0[1] + (L10 * a0[0] + L11 * a0[1] + L12 * a0[2]),
+             x0[2] + (L20 * a0[0] + L21 * a0[1] + L22 * a0[2]))
+    _phi_b_columns(phi_b, 0, L00, L10, L20, Mi[0], vv[0])
+    _phi_b_columns(phi_b, 1, L01, L11, L21, Mi[1], vv[1])
+    _phi_b_columns(phi_b, 2, L02, L12, L22, Mi[2], vv[2])
     # Y2 of (28)
-    w1, w2, w3 = w[0], w[1], w[2]
-    Y2[:, :] = 0.0
+    w1, w2, w3 = ww
+    for i in range(3):
+        for j in range(N_THETA2):
+            Y2[i, j] = 0.0
     Y2[1, 0] = -w3 * w1
     Y2[2, 0] = w1 * w2
     Y2[0, 1] = w2 * w3
@@ -480,30 +546,43 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
         for j in range(N_THETA2):
             if delta2[j] != 0.0:
                 rho2 += delta2[j] * math.sqrt(Y2[0, j] ** 2 + Y2[1, j] ** 2 + Y2[2, j] ** 2)
-    bmu_t_r = np.array([r[0], -d1 * r[2], d1 * r[1]])  # B_μᵀ r
-    z_fb = np.empty(3)
+    bmu_t_r = (r[0], -d1 * r[2], d1 * r[1])  # B_μᵀ r
     if dt == 0.0:
-        z_fb[:] = z
+        z_fb = z
     else:
-        Jh = cfg[C_JPRED:C_JPRED + 3]
-        _solve_z_plus(Jh * z / dt - bmu_t_r, Jh / dt + kz, rho2, eps2, sigma, z_fb)
+        Jh = (cfg[C_JPRED], cfg[C_JPRED + 1], cfg[C_JPRED + 2])
+        zb = out[O_U2:O_U2 + 3]  # staging: b of the z⁺ solve (u2 is written below)
+        zD = out[O_PHI_A:O_PHI_A + 3]  # staging: D (φa is written below)
+        zb[0] = Jh[0] * z[0] / dt - bmu_t_r[0]
+        zb[1] = Jh[1] * z[1] / dt - bmu_t_r[1]
+        zb[2] = Jh[2] * z[2] / dt - bmu_t_r[2]
+        zD[0] = Jh[0] / dt + kz
+        zD[1] = Jh[1] / dt + kz
+        zD[2] = Jh[2] / dt + kz
+        _solve_z_plus(zb, zD, rho2, eps2, sigma, out[O_ZFB:O_ZFB + 3])
+        z_fb = (out[O_ZFB], out[O_ZFB + 1], out[O_ZFB + 2])
     nzm = math.sqrt(z_fb[0] ** 2 + z_fb[1] ** 2 + z_fb[2] ** 2 + sigma) - sq
-    Mv = M * v
-    u2 = _cross(v, Mv) - Y2 @ th2h - kz * z_fb - bmu_t_r - rho2 * rho2 * z_fb / (rho2 * nzm + eps2)  # (31)
-    out[O_EP:O_EP + 3] = ep
-    out[O_EV:O_EV + 3] = ev
-    out[O_R:O_R + 3] = r
-    out[O_UBAR1:O_UBAR1 + 3] = ubar1
-    out[O_Z:O_Z + 3] = z
-    out[O_RFB:O_RFB + 3] = r_fb
-    out[O_ZFB:O_ZFB + 3] = z_fb
-    out[O_U2:O_U2 + 3] = u2
+    gz = rho2 * rho2
+    dz = rho2 * nzm + eps2
+    c = _cross(vv, Mv)
+    u2 = (c[0] - _row_dot(Y2, 0, th2h) - kz * z_fb[0] - bmu_t_r[0] - gz * z_fb[0] / dz,  # (31)
+          c[1] - _row_dot(Y2, 1, th2h) - kz * z_fb[1] - bmu_t_r[1] - gz * z_fb[1] / dz,
+          c[2] - _row_dot(Y2, 2, th2h) - kz * z_fb[2] - bmu_t_r[2] - gz * z_fb[2] / dz)
+    for i in range(3):
+        out[O_EP + i] = ep[i]
+        out[O_EV + i] = ev[i]
+        out[O_R + i] = r[i]
+        out[O_UBAR1 + i] = ubar1[i]
+        out[O_Z + i] = z[i]
+        out[O_RFB + i] = r_fb[i]
+        out[O_ZFB + i] = z_fb[i]
+        out[O_U2 + i] = u2[i]
+        out[O_PHI_A + i] = phi_a[i]
     out[O_U1] = u1
     out[O_RHO1_S] = rho1_s
     out[O_RHO1_M] = rho1_m
     out[O_RHO1_V] = rho1_v
     out[O_RHO2] = rho2
-    out[O_PHI_A:O_PHI_A + 3] = phi_a
 
 
 class FastController(Controller):
