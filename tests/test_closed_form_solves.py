@@ -102,22 +102,24 @@ def _roots_r(bn, c0, N, rho, eps, sigma):
 
 
 @numba.njit(cache=True)
+def _norm3(x0, x1, x2):
+    """‖(x0, x1, x2)‖ without underflow or overflow of the squares (b as small as 1e-150 is drawn)."""
+    m = max(abs(x0), abs(x1), abs(x2))
+    if m == 0.0:
+        return 0.0
+    return m * math.sqrt((x0 / m) ** 2 + (x1 / m) ** 2 + (x2 / m) ** 2)
+
+
+@numba.njit(cache=True)
 def _psi(s, b, D, rho, eps, sigma):
     g = rho * rho / (rho * _m(s, sigma) + eps)
-    acc = 0.0
-    for i in range(3):
-        x = b[i] / (D[i] + g)
-        acc += x * x
-    return math.sqrt(acc)
+    return _norm3(b[0] / (D[0] + g), b[1] / (D[1] + g), b[2] / (D[2] + g))
 
 
 @numba.njit(cache=True)
 def _largest_root_z(b, D, rho, eps, sigma):
     """The largest s in [0, ‖b/D‖] with s = ‖b/(D + γ2(s))‖, to the last bit."""
-    acc = 0.0
-    for i in range(3):
-        acc += (b[i] / D[i]) ** 2
-    H = math.sqrt(acc)
+    H = _norm3(b[0] / D[0], b[1] / D[1], b[2] / D[2])
     if H == 0.0:
         return 0.0
     hi = H
