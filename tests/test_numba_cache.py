@@ -1,4 +1,4 @@
-"""The package's kernels are cached under a stamp of all its compiled modules (paper/numba_cache.py)."""
+"""The package's kernels are cached under a stamp of all its compiled modules (uuv_mujoco/_numba_cache.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import shutil
 import numba
 from numba.core.caching import FunctionCache
 
-from uuv_mujoco.paper import fast, numba_cache
+from uuv_mujoco import _numba_cache as numba_cache
+from uuv_mujoco.paper import fast
 
 
 def _locator(dispatcher):

@@ -113,7 +113,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control import check_controller, controller_name
-from ..paper import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.dynamics import State
 from ..paper.kinematics import quat_from_rotvec, quat_multiply
 from ..plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded

@@ -119,7 +119,7 @@ import math
 import numba
 import numpy as np
 
-from ..paper import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.native_abi import LAW_SIGNATURE
 from ..paper.native_abi import at as _at
 

@@ -33,7 +33,7 @@ from .controller import (
     Rho2Box,
     Rho2Published,
 )
-from . import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .native_abi import LAW_SIGNATURE, at
 
 __all__ = ["FastController"]

@@ -44,7 +44,7 @@ import math
 import numba
 import numpy as np
 
-from . import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .fast import N_OUT, O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, control_kernel
 from .trajectory import sample_kernel
 

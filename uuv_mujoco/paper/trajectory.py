@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 
 __all__ = ["SoftStart", "Helix", "Lawnmower", "TrajectorySample", "TRAJECTORIES", "sample_kernel"]
 

@@ -21,7 +21,7 @@ import math
 import numba
 import numpy as np
 
-from ..paper import numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.dynamics import State
 from ..paper.kinematics import rotation
 

@@ -21,7 +21,7 @@ from numba.core import caching
 
 __all__ = ["package_stamp"]
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the uuv_mujoco package
+_ROOT = os.path.dirname(os.path.abspath(__file__))  # the uuv_mujoco package
 _COMPILED_DIRS = ("paper", "plant", "laws", "envs")  # paper: every file (kernels take constants from them)
 _STAMP = None
 
