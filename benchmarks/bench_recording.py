@@ -1,15 +1,17 @@
 """Recording overhead: the `default` run with its .rrd recording against the same run without.
 
 Both in one process, alternating, after a warm-up run of each (callback build, compiles, and
-the recording writer process, which the command line starts before it builds the plant). The
-recorded run's time runs from creating the recorder to ``finish`` returning with ``run.rrd``
-closed and renamed. Printed for each case:
+rerun's import by the first recording thread). The recorded run's time runs from creating the
+recorder to ``finish`` returning with ``run.rrd`` written, fsynced and renamed. Printed for
+each case:
 
 - best of the repeats of each (the estimate least hurt by this machine's noise: single runs
   vary by ±10 %), which the target is checked on;
 - the median over the repeats of (recorded − bare) of neighbouring runs;
-- the time the run itself spent in the recorder's calls (handing rows to the writer, and
-  waiting at ``finish`` for it to write the last of them and close the file).
+- the time the run itself spent in the recorder's calls, and of it: creating the recorder,
+  ``rows()`` per logged row (copying the rows and handing them to the recording thread) and
+  ``finish`` (waiting while the thread sends the last rows and the monitors, writes the whole
+  stream with rerun's footer and renames the file).
 
 The scenario runs at its own duration and at 10× it, which separates the fixed cost of a
 recording from the per-row cost. The issue's target, checked on these: recording adds at most
@@ -17,9 +19,9 @@ recording from the per-row cost. The issue's target, checked on these: recording
 
 Last, for information, the whole command: ``uuv-mujoco run default`` against ``uuv-mujoco
 run default --no-record`` (imports, plant, run, figures, summary; best of ``--cli-repeats``
-each; 0 skips it). The recorded command also starts the writer process, whose imports (rerun,
-about 0.7 s of CPU) run beside the command's own; how much of that shows in the wall time
-depends on how well the machine's two cores run two processes at once.
+each; 0 skips it). The recorded command also imports rerun (about 0.5 s of CPU, in the
+recording thread, beside the run); how much of that shows in the wall time depends on how
+well the machine's two cores run two threads at once.
 
     python benchmarks/bench_recording.py [--repeats N] [--scenario NAME] [--cli-repeats N]
 """
@@ -45,31 +47,38 @@ TARGET = 0.10
 
 
 class _Timed(RunRecorder):
-    """The recorder, with the wall time spent inside its calls added up in ``inside``."""
+    """The recorder, with the wall time spent inside its calls added up: ``opening`` (creating
+    it), ``in_rows`` (all its :meth:`rows` calls, ``n_rows`` rows), ``closing`` (``finish``)."""
 
-    inside = 0.0
+    opening = in_rows = closing = 0.0
+    n_rows = 0
 
     def __init__(self, *a, **k):
         t0 = time.perf_counter()
         super().__init__(*a, **k)
-        self.inside = time.perf_counter() - t0
+        self.opening = time.perf_counter() - t0
 
-    def rows(self, *a):
+    def rows(self, t, *a):
         t0 = time.perf_counter()
-        super().rows(*a)
-        self.inside += time.perf_counter() - t0
+        super().rows(t, *a)
+        self.in_rows += time.perf_counter() - t0
+        self.n_rows += len(t)
 
     def finish(self, result):
         t0 = time.perf_counter()
         out = super().finish(result)
-        self.inside += time.perf_counter() - t0
+        self.closing = time.perf_counter() - t0
         return out
+
+    @property
+    def inside(self) -> float:
+        return self.opening + self.in_rows + self.closing
 
 
 def _measure(sc, repeats, tmp):
     hull = hull_semi_axes(sc.vehicle)
     desired = np.array([sc.trajectory.sample(t)[0] for t in np.linspace(0, sc.duration, 2001)])
-    bare, recorded, inside = [], [], []
+    bare, recorded, parts = [], [], []
     for k in range(repeats):
         t0 = time.perf_counter()
         run(sc)
@@ -78,9 +87,9 @@ def _measure(sc, repeats, tmp):
         rec = _Timed(Path(tmp) / f"run{k}.rrd", sc, "mujoco", hull, desired)
         written = rec.finish(run(sc, sink=rec))
         recorded.append(time.perf_counter() - t0)
-        inside.append(rec.inside)
+        parts.append((rec.inside, rec.opening, rec.in_rows / max(rec.n_rows, 1), rec.closing))
         assert written.name == f"run{k}.rrd" and written.exists()
-    return np.array(bare), np.array(recorded), np.array(inside)
+    return np.array(bare), np.array(recorded), np.array(parts)
 
 
 def _cli(repeats: int, scenario: str) -> tuple[float, float]:
@@ -108,10 +117,11 @@ def main(argv=None) -> int:
     base = load_scenario(args.scenario)
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
-        _measure(base.replace(duration=5.0), 2, tmp)  # warm: callback build, compiles, the writer process
+        _measure(base.replace(duration=5.0), 2, tmp)  # warm: callback build, compiles, rerun's import
         for factor, repeats in ((1, args.repeats), (10, max(3, args.repeats // 5))):
             sc = base.replace(duration=base.duration * factor)
-            bare, rec, inside = _measure(sc, repeats, tmp)
+            bare, rec, parts = _measure(sc, repeats, tmp)
+            inside, opening, per_row, closing = parts.T
             b, r = bare.min(), rec.min()
             over = r / b - 1.0
             ok &= over <= TARGET
@@ -121,11 +131,15 @@ def main(argv=None) -> int:
                   f"median of neighbouring pairs {1e3 * np.median(rec - bare):+.1f} ms = "
                   f"{100 * np.median(rec / bare - 1):+.1f} %; in the recorder's calls "
                   f"{1e3 * inside.min():.1f} ms best, {1e3 * np.median(inside):.1f} ms median")
+            print(f"    of which (best / median): opening {1e3 * opening.min():.1f} / "
+                  f"{1e3 * np.median(opening):.1f} ms; "
+                  f"rows() {1e6 * per_row.min():.2f} / {1e6 * np.median(per_row):.2f} us per logged row; "
+                  f"finish {1e3 * closing.min():.1f} / {1e3 * np.median(closing):.1f} ms")
     if args.cli_repeats > 0:
         b, r = _cli(args.cli_repeats, args.scenario)
         print(f"for information, uuv-mujoco run {args.scenario} (the whole command, best of {args.cli_repeats}): "
               f"--no-record {b:.2f} s, recorded {r:.2f} s: {1e3 * (r - b):+.0f} ms = {100 * (r / b - 1):+.1f} % "
-              "(with starting the writer process, which imports rerun)")
+              "(with importing rerun, in the recording thread)")
     return 0 if ok else 1
 
 

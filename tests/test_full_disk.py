@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 from uuv_mujoco_viz.figures import run_figures
-from uuv_mujoco_viz.recording import RecordingError, RunRecorder, partial_path
+from uuv_mujoco_viz.recording import RecordingError, RunRecorder, partial_path, read_recording
 
 from uuv_mujoco.atomic import atomic_path
 from uuv_mujoco.closed_loop import run
@@ -28,9 +28,9 @@ from uuv_mujoco.scenario import load_scenario
 
 DEFAULT = load_scenario("default")
 PAGE = 4096
-#: the longest a failed recording may take to say so (the writer itself needs about a second to start)
+#: the longest a failed recording may take to say so (its thread first imports rerun: about a second)
 PROMPT_S = 15.0
-#: beyond this the test gives up: the recording hangs (the writer it started is then killed)
+#: beyond this the test gives up: the recording hangs
 HANG_S = 60.0
 
 
@@ -91,17 +91,17 @@ def _desired(sc):
     return np.array([sc.trajectory.sample(t)[0] for t in np.linspace(0.0, sc.duration, 101)])
 
 
-def _record(path, sc, block_s=10.0):
+def _record(path, sc, block_s=10.0, **kw):
     """Record ``sc`` into ``path`` as the command line does (``abort`` if the run raised).
 
     Returns a dict: ``error`` (what ``run``, ``finish`` or ``abort`` raised, if anything),
     ``where`` (``"rows"`` if the run itself raised, else ``"finish"``), ``abort`` (what
     ``abort`` raised then), ``written`` (``finish``'s path), ``elapsed_s`` (from the recorder's
-    start) and ``writer`` (its process). Fails the test if nothing came back within ``HANG_S``;
-    the writer is killed then, so that the waiting ends."""
+    start) and ``thread`` (the recorder's thread). Fails the test if nothing came back within
+    ``HANG_S``."""
     t0 = time.monotonic()
-    rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), _desired(sc))
-    out = {"writer": rec._writer.proc}
+    rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), _desired(sc), **kw)
+    out = {"thread": rec._thread._thread}
 
     def go():
         try:
@@ -124,10 +124,7 @@ def _record(path, sc, block_s=10.0):
     worker.start()
     worker.join(HANG_S)
     if worker.is_alive():
-        out["writer"].kill()
-        worker.join(30.0)
-        pytest.fail(f"the recording into a full disk hung: no answer within {HANG_S:g} s "
-                    f"(outcome after killing the writer: {out})")
+        pytest.fail(f"the recording into a full disk hung: no answer within {HANG_S:g} s (so far: {out})")
     return out
 
 
@@ -142,15 +139,16 @@ def _check_failed_on_enospc(out, path):
     assert exc.errno == errno.ENOSPC and exc.filename == str(partial), (exc.errno, exc.filename)
     assert not path.exists(), "a failed recording must not get its final name"
     assert os.path.lexists(partial), "what it wrote keeps its partial name"
-    # the writer does not outlive the failure (it used to hang in rerun for ever)
-    assert out["writer"].wait(timeout=10.0) == 3
+    # the recording's thread does not outlive the recording (a writer process once hung in rerun for ever)
+    out["thread"].join(timeout=10.0)
+    assert not out["thread"].is_alive()
 
 
 @pytest.mark.parametrize("free", [0, PAGE])
 def test_a_recording_into_a_full_disk_fails_within_seconds_naming_the_file(disk, free):
-    """No room for the file's blueprint (``free`` = 4 KB: rerun's file sink fails inside its
-    ``save``, and the writer used to wait there for ever, the run for ``ANSWER_TIMEOUT_S``) or
-    even its header (0: rerun raises, without a file name)."""
+    """No room for the file's first write (the header, the blueprint and the static geometry,
+    about 20 KB: ``free`` = 4 KB) or for anything at all (0). (With rerun's own file sink, a
+    writer once waited there for ever, the run for ``ANSWER_TIMEOUT_S``.)"""
     disk.fill(leave=free)
     path = disk.root / "run.rrd"
     out = _record(path, DEFAULT.replace(duration=5.0))
@@ -161,13 +159,29 @@ def test_a_recording_into_a_full_disk_fails_within_seconds_naming_the_file(disk,
 
 def test_a_disk_that_fills_during_the_run_stops_it_at_the_next_hand_over(disk):
     """Room for a few seconds of rows: the hand-over after the failed write raises (the run
-    stops there), and ``abort`` says the same; the file keeps its partial name."""
+    stops there), and ``abort`` says the same; the file keeps its partial name. Every block
+    is handed over at once (``flush_every_s`` = 0): the 300 s run takes less than a second of
+    wall time, the recorder's default hand-over interval."""
     disk.fill(leave=16 * PAGE)
     path = disk.root / "run.rrd"
-    out = _record(path, DEFAULT.replace(duration=300.0), block_s=1.0)
+    out = _record(path, DEFAULT.replace(duration=300.0), block_s=1.0, flush_every_s=0.0)
     _check_failed_on_enospc(out, path)
     assert out["where"] == "rows", "the run went on to its end after the recording had failed"
     assert str(out["abort"]) == str(out["error"])
+
+
+def test_a_disk_that_fills_at_finish_leaves_a_partial_file_that_reads_back(disk):
+    """Room for the first write but not for the whole stream at ``finish`` (a short run: all
+    its rows come with the last block): ``finish`` fails naming the partial file, which keeps
+    what fitted (the blueprint, the properties, the first rows) and reads back."""
+    disk.fill(leave=16 * PAGE)
+    path = disk.root / "run.rrd"
+    out = _record(path, DEFAULT.replace(duration=5.0))
+    _check_failed_on_enospc(out, path)
+    assert out["where"] == "finish"
+    back = read_recording(partial_path(path))
+    assert back["complete"] is False and back["properties"]["run"]["scenario"] == "default"
+    assert len(back["blueprint"]) == 7 and back["series"]
 
 
 def test_a_recording_whose_file_is_dev_full_fails_within_seconds_naming_the_file(tmp_path):

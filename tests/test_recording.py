@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 import tomllib
 
@@ -72,6 +73,9 @@ def test_recording_holds_static_geometry_metadata_and_blueprint(recorded):
     assert path.shape == (len(res.t), 3)
     run_props = rec["properties"]["run"]
     assert run_props["scenario"] == "default" and run_props["plant"] == "mujoco"
+    # rerun's own recording properties: the name, and the start time (ns since the epoch)
+    assert rec["properties"]["recording"]["RecordingInfo:name"] == "default on mujoco"
+    assert abs(rec["properties"]["recording"]["RecordingInfo:start_time"] * 1e-9 - time.time()) < 3600
     import uuv_mujoco
 
     assert run_props["package_version"] == uuv_mujoco.__version__
@@ -114,80 +118,123 @@ def test_a_killed_run_leaves_no_final_file_and_a_readable_partial(tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     assert rows > 0, "no rows reached the partial file within 120 s"
-    # the writer process outlives the killed run: it sees its input end and closes the
-    # partial file with rerun's footer, under the partial name
-    deadline = time.time() + 60
-    back = {"complete": False}
-    while not back["complete"] and time.time() < deadline:
-        time.sleep(0.2)
-        try:
-            back = read_recording(partial)
-        except Exception:  # noqa: BLE001 - caught while the footer is being written
-            continue
-    assert back["complete"], "the writer did not close the partial file within 60 s of the kill"
+    # nothing outlives the killed process: the partial file holds the blocks written up to the
+    # kill, without rerun's footer (read by a full scan), under the partial name
+    back = read_recording(partial)
+    assert back["complete"] is False
     assert not (out / "run.rrd").exists()
     assert len(back["series"]["/timeseries/u1_N"]["time"]) >= rows
-    assert back["properties"]["run"]["scenario"] == "default"
+    assert back["properties"]["run"]["scenario"] == "default" and len(back["blueprint"]) == 7
 
 
-def _wait_for_rows(path, timeout_s=30.0):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        if path.exists():
-            try:
-                n = len(read_recording(path)["series"].get("/timeseries/u1_N", {}).get("time", []))
-            except Exception:  # noqa: BLE001 - the file is being written
-                n = 0
-            if n:
-                return n
-        time.sleep(0.1)
-    return 0
+def _drained(rec):
+    """Wait until the recording thread has done what it was given so far (a task run after them)."""
+    rec._thread.submit(lambda: None).result(timeout=60)
 
 
-def test_a_killed_writer_is_reported_and_its_partial_file_stays_readable(tmp_path):
+def test_each_hand_over_is_appended_to_the_partial_file_as_it_comes(tmp_path):
+    """What a run killed mid-way leaves: after each hand-over the partial file holds the rows
+    handed over so far, in order, and reads back (without rerun's footer, until the end)."""
+    sc = DEFAULT.replace(duration=12.0)
+    rec = RunRecorder(tmp_path / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)),
+                      flush_every_s=0.0)
+    res = run(sc)
+    seen = []
+    for lo in range(0, 800, 200):  # four blocks of 2 s, before the run's last row
+        rec.rows(res.t[lo:lo + 200], res.x[lo:lo + 200], res.u1[lo:lo + 200], res.u2[lo:lo + 200],
+                 res.pd[lo:lo + 200])
+        _drained(rec)
+        back = read_recording(rec.partial)
+        assert back["complete"] is False and back["properties"]["run"]["scenario"] == "default"
+        u1 = back["series"]["/timeseries/u1_N"]
+        np.testing.assert_array_equal(u1["Scalars:scalars"], res.u1[:lo + 200])
+        np.testing.assert_allclose(u1["time"], res.t[:lo + 200], rtol=0, atol=1e-9)
+        seen.append(len(back["static"]["/world/actual_path_m"]["LineStrips3D:strips"][0][0]))
+    assert seen == [200, 400, 600, 800]
+    kept = rec.abort()
+    back = read_recording(kept)
+    assert back["complete"] and len(back["series"]["/timeseries/u1_N"]["time"]) == 800 == rec.rows_written
+    assert len(back["blueprint"]) == 7
+
+
+def test_a_partial_file_cut_inside_a_message_reads_back_up_to_its_last_whole_one(tmp_path):
+    """A run killed while a block was being appended (or a disk that filled then) leaves part
+    of a message at the end, which rerun's reader refuses; read_recording reads what is whole."""
+    from rerun.chunk import RrdReader
+
+    sc = DEFAULT.replace(duration=12.0)
+    rec = RunRecorder(tmp_path / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)),
+                      flush_every_s=0.0)
+    res = run(sc)
+    sizes = []
+    for lo in (0, 200, 400):
+        rec.rows(res.t[lo:lo + 200], res.x[lo:lo + 200], res.u1[lo:lo + 200], res.u2[lo:lo + 200],
+                 res.pd[lo:lo + 200])
+        _drained(rec)
+        sizes.append(rec.partial.stat().st_size)
+    data = rec.partial.read_bytes()
+    torn = tmp_path / "torn.rrd"
+    torn.write_bytes(data[:(sizes[1] + sizes[2]) // 2])  # the third block cut in its middle
+    with warnings.catch_warnings(), pytest.raises(RuntimeError, match="exceeds file size"):
+        warnings.simplefilter("ignore")  # rerun's "no footer"
+        list(RrdReader(str(torn)).stream())
+    back = read_recording(torn)
+    assert back["complete"] is False and back["properties"]["run"]["scenario"] == "default"
+    assert 400 <= len(back["series"]["/timeseries/u1_N"]["time"]) < 600
+    np.testing.assert_array_equal(back["series"]["/timeseries/u1_N"]["Scalars:scalars"][:400], res.u1[:400])
+    assert torn.read_bytes() == data[:(sizes[1] + sizes[2]) // 2]  # read, not repaired in place
+    rec.abort()
+
+
+def test_a_failure_in_the_recording_thread_is_reported_at_finish_and_what_was_sent_is_kept(tmp_path, monkeypatch):
+    """Not a write: rerun's side fails (here: the third block's conversion). The run goes on
+    unrecorded, ``finish`` says why, and the two blocks sent are written whole, partial."""
+    import uuv_mujoco_viz.recording as recording
+
+    real, calls = recording._to_body, []
+
+    def fails_on_the_third_block(q, d):
+        calls.append(len(q))
+        if len(calls) == 3:
+            raise RuntimeError("conversion failed")
+        return real(q, d)
+
+    monkeypatch.setattr(recording, "_to_body", fails_on_the_third_block)
     sc = DEFAULT.replace(duration=12.0)
     path = tmp_path / "run.rrd"
-    desired = np.zeros((2, 3))
-    rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), desired, flush_every_s=0.0)
+    rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)), flush_every_s=0.0)
     res = run(sc, sink=rec, block_s=2.0)
-    assert _wait_for_rows(rec.partial) > 0
-    pid = rec._writer.proc.pid
-    os.kill(pid, signal.SIGKILL)
-    rec._writer.proc.wait()
-    with pytest.raises(RecordingError, match=f"writer \\(process {pid}\\) exited with code -9"):
+    assert res.completed and len(res.t) == 1201  # the run itself was not stopped
+    with pytest.raises(RecordingError, match="run.partial.rrd failed: RuntimeError: conversion failed"):
         rec.finish(res)
     assert not path.exists()
     back = read_recording(rec.partial)
-    assert back["complete"] is False  # killed before it could write the footer
-    assert 0 < len(back["series"]["/timeseries/u1_N"]["time"]) <= len(res.t)
+    assert back["complete"] and len(back["series"]["/timeseries/u1_N"]["time"]) == 400
+    assert "/timeseries/lyapunov" not in back["series"]  # the monitors come after the failure
 
 
-def test_a_writer_lost_before_the_run_leaves_the_run_and_its_outputs(tmp_path, monkeypatch, capsys):
-    """The writer dies before any row reaches it: the run still completes; ``finish`` says
-    why there is no recording; the command still writes the figures and the summary, exit 1."""
+def test_a_recording_lost_before_the_run_leaves_the_run_and_its_outputs(tmp_path, monkeypatch, capsys):
+    """The recording fails before anything is written (here: rerun cannot be imported): the run
+    still completes; ``finish`` says why there is no recording; the command still writes the
+    figures and the summary, exit 1."""
     import uuv_mujoco_viz.recording as recording
 
-    real = recording.RunRecorder
-
-    class LosesItsWriter(real):
-        def __init__(self, *a, **k):
-            super().__init__(*a, **k)
-            os.kill(self._writer.proc.pid, signal.SIGKILL)
-            self._writer.proc.wait()
+    def no_rerun():
+        raise ImportError("No module named 'rerun'")
 
     short = tmp_path / "short.toml"
     short.write_text(builtin_scenarios()["default"].read_text().replace("duration = 60.0", "duration = 3.0"))
-    monkeypatch.setattr(recording, "RunRecorder", LosesItsWriter)
+    monkeypatch.setattr(recording, "_rerun", no_rerun)
     assert main(["run", str(short), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
-    assert "the recording failed: the recording writer (process" in err and "exited with code -9" in err
+    assert "the recording failed: the recording" in err and "ImportError: No module named 'rerun'" in err
     assert "no file was written" in err
     names = sorted(p.name for p in (tmp_path / "o").iterdir() if p.name != LOCK_NAME)
     assert names == ["inputs.png", "lyapunov.png", "position_error.png", "summary.json", "trajectory.png"]
     import json
 
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert summary["status"] == "completed" and "exited with code -9" in summary["outputs"]["recording_error"]
+    assert summary["status"] == "completed" and "ImportError" in summary["outputs"]["recording_error"]
 
 
 def test_an_aborted_run_keeps_its_rows_in_a_complete_partial_file(tmp_path):
@@ -216,92 +263,63 @@ def test_an_aborted_run_keeps_its_rows_in_a_complete_partial_file(tmp_path):
         rec.abort()
 
 
-def test_a_writer_error_is_reported_at_finish(tmp_path):
+def test_a_rename_that_fails_is_reported_at_finish_naming_the_file(tmp_path):
     sc = DEFAULT.replace(duration=2.0)
     folder = tmp_path / "gone"
     folder.mkdir()
     rec = RunRecorder(folder / "run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)))
     res = run(sc, sink=rec)
-    _wait_for_rows(rec.partial)
+    _drained(rec)
     for f in folder.iterdir():
         f.unlink()
     folder.rmdir()  # the rename to run.rrd cannot happen now
-    with pytest.raises(RecordingError, match="writer failed: FileNotFoundError"):
+    with pytest.raises(RecordingError, match=r"cannot write the recording .*gone/run.partial.rrd: No such file "
+                                             r"or directory \(ENOENT\)"):
         rec.finish(res)
 
 
-def test_writers_are_reused_one_recording_at_a_time(tmp_path):
-    sc = DEFAULT.replace(duration=1.0)
-    hull = hull_semi_axes(sc.vehicle)
-    a = RunRecorder(tmp_path / "a.rrd", sc, "mujoco", hull, np.zeros((2, 3)))
-    b = RunRecorder(tmp_path / "b.rrd", sc, "mujoco", hull, np.zeros((2, 3)))  # while a is open: its own
-    pa, pb = a._writer.proc.pid, b._writer.proc.pid
-    assert pa != pb
-    for rec in (a, b):
-        rec.finish(run(sc, sink=rec))
-    c = RunRecorder(tmp_path / "c.rrd", sc, "mujoco", hull, np.zeros((2, 3)))
-    assert c._writer.proc.pid in (pa, pb)  # an idle writer is taken, not a new one started
-    assert c.finish(run(sc, sink=c)) == tmp_path / "c.rrd"
-    for name in ("a", "b", "c"):
-        assert read_recording(tmp_path / f"{name}.rrd")["complete"]
-
-
-def test_columns_are_what_send_columns_sends(tmp_path):
-    """The writer's record batches against rerun's own send_columns, for the same rows: the
-    same entities, component names, Arrow types, rerun metadata and values."""
-    import pyarrow as pa
-    import rerun as rr
+def test_recordings_open_at_once_are_independent(tmp_path):
+    """Two recorders open at the same time in one process (each its own thread and rerun
+    stream): each file holds its own run, whole, under a recording id of its own (one id
+    would make the two files one recording in the viewer)."""
     from rerun.chunk import RrdReader
-    from uuv_mujoco_viz._writer import _Columns
 
-    rng = np.random.default_rng(3)
-    n = 50
-    t = np.arange(n) * 0.01
-    p, q, v3 = rng.normal(size=(n, 3)), rng.normal(size=(n, 4)), rng.normal(size=(n, 3))
-    s4 = rng.normal(size=(n, 4))
-    ours, ref = tmp_path / "ours.rrd", tmp_path / "ref.rrd"
-    rec = rr.RecordingStream("test")
-    rec.save(ours)
-    cols = _Columns(t)
-    cols.add("/a", rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(p))
-    cols.add("/a", rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(q))
-    cols.add("/b", rr.Arrows3D.descriptor_vectors(), rr.components.Vector3DBatch(v3))
-    cols.scalars("/c", s4)
-    cols.scalars("/d", s4[:, 0])
-    cols.send(rec)
-    rec.disconnect()
-    rec = rr.RecordingStream("test")
-    rec.save(ref)
-    # integer nanoseconds, so that rerun's own seconds-to-ns conversion cannot round differently
-    idx = [rr.TimeColumn("time", duration=np.rint(t * 1e9).astype("timedelta64[ns]"))]
-    rec.send_columns("/a", indexes=idx, columns=rr.Transform3D.columns(translation=p, quaternion=q))
-    rec.send_columns("/b", indexes=idx, columns=rr.Arrows3D.columns(vectors=v3))
-    rec.send_columns("/c", indexes=idx, columns=rr.Scalars.columns(scalars=s4))
-    rec.send_columns("/d", indexes=idx, columns=rr.Scalars.columns(scalars=s4[:, 0]))
-    rec.disconnect()
+    hull = hull_semi_axes(DEFAULT.vehicle)
+    scs = {"a": DEFAULT.replace(duration=1.0), "b": DEFAULT.replace(name="other", duration=0.5)}
+    recs = {k: RunRecorder(tmp_path / f"{k}.rrd", sc, "mujoco", hull, np.zeros((2, 3)), flush_every_s=0.0)
+            for k, sc in scs.items()}
+    results = {k: run(sc, sink=recs[k], block_s=0.2) for k, sc in scs.items()}
+    for k in ("b", "a"):
+        assert recs[k].finish(results[k]) == tmp_path / f"{k}.rrd"
+    for k, sc in scs.items():
+        back = read_recording(tmp_path / f"{k}.rrd")
+        assert back["complete"] and back["properties"]["run"]["scenario"] == sc.name
+        np.testing.assert_array_equal(back["series"]["/timeseries/u1_N"]["Scalars:scalars"], results[k].u1)
+    ids = [[r.recording_id for r in RrdReader(str(tmp_path / f"{k}.rrd")).recordings()] for k in scs]
+    assert len(ids[0]) == len(ids[1]) == 1 and ids[0] != ids[1]
 
-    def chunks(path):
-        out = {}
-        for ch in RrdReader(str(path)).stream():
-            b = ch.to_record_batch()
-            for f in b.schema:
-                if f.name == "rerun.controls.RowId":
-                    continue
-                meta = {k: v for k, v in (f.metadata or {}).items() if k.startswith(b"rerun:")}
-                out[(str(ch.entity_path), f.name)] = (meta, b.column(f.name))
-        return out
 
-    a, b = chunks(ours), chunks(ref)
-    a.pop(("/__properties", "RecordingInfo:start_time"))
-    b.pop(("/__properties", "RecordingInfo:start_time"))
-    assert sorted(a) == sorted(b)
-    for key in b:
-        meta_a, col_a = a[key]
-        meta_b, col_b = b[key]
-        assert meta_a == meta_b, key
-        # types equal up to the nullability of list items (rerun's own columns say "not null")
-        assert col_a.cast(col_b.type).equals(col_b), key
-        assert pa.types.is_list(col_a.type) or key[1] == "time", key
+def test_an_unfinished_recorder_is_closed_as_partial_when_the_interpreter_exits(tmp_path):
+    """A script that records and then dies of an exception nobody catches: at exit the file
+    is written whole, under the partial name."""
+    script = tmp_path / "dies.py"
+    script.write_text(
+        "import numpy as np\n"
+        "from uuv_mujoco.closed_loop import run\n"
+        "from uuv_mujoco.plant.model_file import hull_semi_axes\n"
+        "from uuv_mujoco.scenario import load_scenario\n"
+        "from uuv_mujoco_viz.recording import RunRecorder\n"
+        "sc = load_scenario('default').replace(duration=12.0)\n"
+        f"rec = RunRecorder({str(tmp_path / 'run.rrd')!r}, sc, 'mujoco', hull_semi_axes(sc.vehicle),\n"
+        "                  np.zeros((2, 3)))\n"
+        "res = run(sc, sink=rec)\n"
+        "raise RuntimeError('the script fails before finish')\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "before finish" in done.stderr, done.stderr
+    assert not (tmp_path / "run.rrd").exists()
+    back = read_recording(tmp_path / "run.partial.rrd")
+    assert back["complete"] and len(back["series"]["/timeseries/u1_N"]["time"]) == 1201
+    assert "/timeseries/lyapunov" not in back["series"]
 
 
 def test_unwritable_output_is_refused_before_anything_runs(tmp_path, capsys):
@@ -382,16 +400,17 @@ def test_progress_bar_shows_on_a_terminal_after_a_second_only():
     assert log.getvalue() == ""
 
 
-def test_a_relative_recording_path_is_the_callers_even_with_a_writer_started_elsewhere(tmp_path, monkeypatch):
-    """Found by tests/test_cli_properties.py: a writer process kept from an earlier recording has
-    the working directory it was started in; a relative path is the caller's, not the writer's."""
-    from uuv_mujoco_viz.recording import start_writer
-
-    start_writer()
-    time.sleep(0.5)
-    monkeypatch.chdir(tmp_path)
+def test_a_relative_recording_path_is_the_callers_when_the_recorder_is_made(tmp_path, monkeypatch):
+    """Found by tests/test_cli_properties.py (then with a writer process started elsewhere): a
+    relative path is the caller's working directory when the recorder is made, even if the
+    working directory changes before the recording thread opens or renames the file."""
+    (tmp_path / "here").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
     sc = DEFAULT.replace(duration=0.5)
     desired = np.array([sc.trajectory.sample(t)[0] for t in np.linspace(0, 0.5, 11)])
     rec = RunRecorder("run.rrd", sc, "mujoco", hull_semi_axes(sc.vehicle), desired)
+    monkeypatch.chdir(tmp_path / "elsewhere")
     written = rec.finish(run(sc, sink=rec))
-    assert (tmp_path / "run.rrd").is_file() and Path(written) == tmp_path / "run.rrd"
+    assert (tmp_path / "here" / "run.rrd").is_file() and Path(written) == tmp_path / "here" / "run.rrd"
+    assert list((tmp_path / "elsewhere").iterdir()) == []

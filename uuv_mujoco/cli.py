@@ -115,11 +115,8 @@ def _out_dir(path: Path) -> Path:
 
 
 def _cmd_run(args) -> int:
-    from uuv_mujoco_viz.recording import RecordingError, RunRecorder, start_writer
-
-    if not args.no_record:
-        start_writer()  # its imports (rerun) overlap with ours and with building the plant
     from uuv_mujoco_viz.figures import run_figures
+    from uuv_mujoco_viz.recording import RecordingError, RunRecorder
 
     from .closed_loop import run
     from .plant.model_file import hull_semi_axes, load_vehicle

@@ -1,28 +1,47 @@
 """Headless rerun recordings of closed-loop runs, written atomically, and read back into arrays.
 
 A :class:`RunRecorder` is the runner's sink. It checks at once that ``NAME.rrd`` can be
-written, then hands the rows to a **writer process** (:mod:`uuv_mujoco_viz._writer`) that
-does all of rerun's work on another core while the simulation goes on: it opens
-``NAME.partial.rrd`` with the blueprint and the static geometry, sends each batch of rows in
-columns (one Arrow record batch, which rerun splits into one chunk per entity as
-``send_columns`` would) and starts a flush to disk. The recorder sends what it holds about
-once a second of wall time, so a run killed mid-way leaves a readable partial file, and with
-the run's last row, which the writer then writes while the run computes its monitors.
-:meth:`RunRecorder.finish` sends the monitors and waits while the writer closes the file and
-renames it to ``NAME.rrd`` (``os.replace``, atomic on one filesystem); a run that failed
-keeps its ``.partial.rrd`` name. If the run's process dies, the writer sees its input end and
-closes the partial file with rerun's footer. The blueprint is stored in the file.
+written and hands the rows to a **recording thread** of its own, which does rerun's work in
+this process while the simulation goes on (the compiled closed loop runs with the GIL
+released, so the thread's work runs beside it, on another core): rerun's SDK logs the
+blueprint, the run's properties and the static geometry, then each block of rows **in
+columns** (``send_columns``), into two of rerun's in-memory sinks (binary streams), and the
+thread writes the bytes to the file itself, with ordinary Python file I/O:
 
-A file that cannot be written (a full disk, say) is reported by the writer as soon as a write
-fails, and the writer exits: the next hand-over of rows raises :class:`RecordingWriteError`
-(the run stops there: nothing more of it can be kept), as do :meth:`RunRecorder.finish` and
-:meth:`RunRecorder.abort`; the error names the file, which keeps its ``.partial.rrd`` name,
-and the OS error (``errno``, ``strerror``).
+- **incrementally**, to ``NAME.partial.rrd``: after each block, what the first sink holds
+  (the stream's header the first time, then the new messages), appended and flushed to the
+  OS. A run killed mid-way (SIGKILL) leaves a partial file that reads back, up to the last
+  block written, without rerun's footer (``read_recording(...)["complete"]`` is False; a
+  block cut short by the kill is read up to its last whole message);
+- **whole, at the end**: :meth:`RunRecorder.finish` (or :meth:`~RunRecorder.abort`) sends
+  the monitors, takes the complete stream from the second sink (rerun's footer included, with
+  the manifest of every chunk), writes it over the partial file, fsyncs it and, if the run
+  completed, renames it to ``NAME.rrd`` (``os.replace``, atomic on one filesystem: the file
+  is truncated first, so that this needs no more room than the file itself); a run
+  that failed keeps its ``.partial.rrd`` name. A recorder still open when the main thread
+  ends (an exception nobody caught) is closed the same way, as partial.
 
-A writer process needs most of a second to start (it imports rerun). Writers are kept for
-the next recording of the same process; :func:`start_writer` starts one ahead of time, which
-the command line does before it loads the scenario and builds the plant. This module itself
-imports neither rerun nor pyarrow (:func:`read_recording` imports them when called).
+Why two sinks: each read of a rerun sink gives a stream of its own, ending in a footer that
+covers that stream only. Appended without their footers, the reads make one valid stream,
+which is what a killed run leaves; but the footer of the whole file can only come from one
+read of everything, which the second sink gives at the end. The price: the stream is encoded
+twice, block by block during the run and whole at ``finish`` (about 2 µs per row then). The
+run's last block goes to the second sink only.
+
+The recorder hands rows over about once a second of wall time (``flush_every_s``) and with
+the run's last row; a run killed mid-way loses at most about that much.
+
+A file that cannot be written (a full disk, say) fails an ordinary ``write``, ``flush`` or
+``fsync`` at once with its ``OSError``: the next hand-over of rows raises
+:class:`RecordingWriteError` (the run stops there: nothing more of it can be kept), as do
+:meth:`RunRecorder.finish` and :meth:`RunRecorder.abort`; the error names the file, which
+keeps its ``.partial.rrd`` name, and the OS error (``errno``, ``strerror``). (rerun's own file
+sink is not used: in 0.41 it only logs a failed write, after which a flush waits for ever.)
+Nothing here depends on the platform: no extra process, pipe or file-descriptor tricks.
+
+rerun is imported by the first recording thread (about half a second, once per process), so
+that a recording's start overlaps with the run's. This module itself imports neither rerun
+nor pyarrow (:func:`read_recording` imports them when called).
 
 Entities (units in the names; "body" = the paper's body frame, "world" = inertial):
 
@@ -50,18 +69,20 @@ Each time series holds several scalars per row; their names are in the entity's 
 
 from __future__ import annotations
 
-import atexit
+import contextlib
 import errno as _errno
 import json
 import os
-import subprocess
-import sys
+import struct
+import tempfile
 import threading
 import time
 import warnings
+from concurrent.futures import Future
+from concurrent.futures import TimeoutError as _Timeout
 from dataclasses import asdict
-from multiprocessing.connection import Connection
 from pathlib import Path
+from queue import Empty, SimpleQueue
 
 import numpy as np
 
@@ -69,27 +90,28 @@ import uuv_mujoco
 from uuv_mujoco.results import SERIES as _SERIES
 
 __all__ = ["RunRecorder", "RecordingError", "RecordingWriteError", "read_recording", "recording_table", "partial_path",
-           "start_writer", "SERIES"]
+           "SERIES"]
 
 APP_ID = "uuv_mujoco"
 THRUST_SCALE = 0.01  # m of arrow per N
 TORQUE_SCALE = 0.1  # m of arrow per N m
 #: time-series entities and the names of their columns (one owner: uuv_mujoco.results)
 SERIES = _SERIES
-#: the longest wait for the writer's answer (a writer that is alive and busy is waited for)
+#: the longest wait for the recording thread at ``finish``/``abort`` (a thread that is busy is waited for)
 ANSWER_TIMEOUT_S = 600.0
-_F_SETPIPE_SZ = 1031  # Linux: let the pipe to the writer hold a 60 s run's rows without blocking
+#: the longest wait for rerun's batcher before a sink is read (it never takes long; never for ever)
+FLUSH_TIMEOUT_S = 120.0
 
 
 class RecordingError(OSError):
     """The recording cannot be written (the output folder is missing or not writable, or the
-    writer process failed)."""
+    recording failed)."""
 
 
 class RecordingWriteError(RecordingError):
     """The recording's file could not be written (the disk is full, say). ``filename`` is the
     file (``NAME.partial.rrd``, which keeps that name); ``errno`` and ``strerror`` are the OS
-    error (``errno`` is None if rerun did not give one; ``strerror`` then holds its words)."""
+    error."""
 
     def __init__(self, filename: str | Path, errno: int | None, strerror: str):
         super().__init__(errno, strerror, str(filename))
@@ -115,137 +137,301 @@ def _check_writable(path: Path) -> None:
         raise RecordingError(f"cannot write the recording {path}: the folder {folder} is not writable")
 
 
-class _Writer:
-    """A writer process (``python -m uuv_mujoco_viz._writer``) and the two pipes to it."""
+def _write_error(filename: Path, exc: OSError) -> RecordingWriteError:
+    return RecordingWriteError(filename, exc.errno, exc.strerror or str(exc))
 
-    def __init__(self):
-        to_r, to_w = os.pipe()
-        from_r, from_w = os.pipe()
-        try:
-            import fcntl
 
-            fcntl.fcntl(to_w, _F_SETPIPE_SZ, 1 << 20)
-        except (ImportError, OSError):  # not Linux, or above the system's limit: the default size
-            pass
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([p for p in sys.path if p] + [env.get("PYTHONPATH", "")]).strip(os.pathsep)
-        if env.get("RUST_LOG"):  # the writer learns of a failed write from rerun's log: keep that line
-            env["RUST_LOG"] += ",re_log_encoding::rrd::file_sink=error"
-        try:
-            self.proc = subprocess.Popen([sys.executable, "-m", "uuv_mujoco_viz._writer", str(to_r), str(from_w)],
-                                         pass_fds=(to_r, from_w), stdin=subprocess.DEVNULL,
-                                         stdout=subprocess.DEVNULL, env=env)  # stdout: the run's own
-        finally:
-            os.close(to_r)
-            os.close(from_w)
-        self.outbox = Connection(to_w, readable=False)
-        self.inbox = Connection(from_r, writable=False)
-        self._failure: RecordingWriteError | None = None
+_RERUN = None
 
-    def alive(self) -> bool:
-        return self.proc.poll() is None
 
-    def failure(self) -> RecordingWriteError | None:
-        """The failed write the writer has reported unasked (it exits then), if one has come.
-        Outside :meth:`answer` it is the only message that can be waiting."""
-        if self._failure is None:
+def _rerun():
+    """rerun, imported by the first recording thread (Python's import lock makes it once)."""
+    global _RERUN
+    if _RERUN is None:
+        import rerun
+
+        _RERUN = rerun
+    return _RERUN
+
+
+def blueprint(desired_path: np.ndarray | None = None):
+    """The stored layout: the 3-D view (its camera framing ``desired_path``) beside the series."""
+    import rerun.blueprint as rrb
+
+    ts = "/timeseries"
+    eye = None
+    if desired_path is not None and len(desired_path):
+        lo, hi = desired_path.min(axis=0), desired_path.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        size = max(float(np.linalg.norm(hi - lo)), 1.0)
+        eye = rrb.EyeControls3D(position=centre + size * np.array([0.9, -1.1, 0.8]), look_target=centre,
+                                eye_up=[0.0, 0.0, 1.0])
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="vehicle, desired and actual paths", eye_controls=eye),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin=f"{ts}/e_p_body_m", name="e_p (m, body)"),
+                rrb.TimeSeriesView(origin=f"{ts}/position_m", name="p and p_d (m)"),
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin=f"{ts}/u1_N", name="u1 (N)"),
+                    rrb.TimeSeriesView(origin=f"{ts}/u2_Nm", name="u2 (N m, body)"),
+                ),
+                rrb.Horizontal(
+                    rrb.TimeSeriesView(origin=f"{ts}/lyapunov", name="V and Theorem 1's bound"),
+                    rrb.TimeSeriesView(origin=f"{ts}/margins", name="monitor margins (≥ 0 holds)"),
+                ),
+            ),
+            column_shares=[2, 3],
+        ),
+        collapse_panels=True,
+    )
+
+
+#: rrd framing (rerun 0.41, ``re_log_encoding::rrd``): a stream is a 12-byte header (``RRF2``,
+#: version, options), then messages, each a 16-byte header (kind, length: two little-endian
+#: u64) and its payload; kind 0 (``End``) carries rerun's footer, after which the stream ends
+_STREAM_HEADER = 12
+_MESSAGE_HEADER = struct.Struct("<QQ")
+_END = 0
+#: the fixed end of rerun's stream footer: ``RRF2``, ``FOOT``, the number of footer entries (u32)
+_FOOTER_TAIL = struct.Struct("<4s4sI")
+
+
+def _frames(stream: bytes | None, with_header: bool) -> memoryview:
+    """The messages of one rrd stream as a sink read gives it (header, messages, ``End`` and
+    footer), without the ``End`` message and the footer, and without the stream header unless
+    ``with_header``: appended one after the other, they make one stream."""
+    if not stream:
+        return memoryview(b"")
+    if stream[:4] != b"RRF2" or len(stream) < _STREAM_HEADER:
+        raise RecordingError(f"rerun gave bytes that are not an rrd stream: {bytes(stream[:16])!r}")
+    off, end = _STREAM_HEADER, len(stream)
+    while off + _MESSAGE_HEADER.size <= end:
+        kind, length = _MESSAGE_HEADER.unpack_from(stream, off)
+        if kind == _END:
+            break
+        off += _MESSAGE_HEADER.size + length
+    if off > end:
+        raise RecordingError(f"rerun gave a truncated rrd stream ({end} bytes, a message runs to {off})")
+    return memoryview(stream)[0 if with_header else _STREAM_HEADER:off]
+
+
+def _duration_ns(t: np.ndarray) -> np.ndarray:
+    """Seconds → a rerun duration in integer nanoseconds, rounded (not truncated: 0.07 s is
+    70 000 000 ns, not 69 999 999)."""
+    return np.rint(np.asarray(t, float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+
+
+class _Thread:
+    """The recording thread of one :class:`RunRecorder` and what it owns: the rerun stream,
+    its two sinks and the file. Tasks run in the order given; the first failure is kept in
+    :attr:`failure` (the recorder reads it), after which only ``finish``/``abort`` run."""
+
+    def __init__(self, header: dict):
+        self.path, self.partial = header["path"], header["partial"]
+        self.failure: RecordingError | None = None
+        self._tasks: SimpleQueue = SimpleQueue()
+        self._rec = self._inc = self._full = self._file = None
+        self._paths: list[np.ndarray] = []
+        self._path_logged = True  # nothing to log yet
+        self._dirty = False  # messages sent since the first sink was last read
+        # not a daemon: at the interpreter's exit it ends the recording before rerun's exit hook runs
+        self._thread = threading.Thread(target=self._serve, name=f"recording {self.partial.name}")
+        self._thread.start()
+        self.submit(self._open, header)
+
+    def submit(self, fn, *args) -> Future:
+        done: Future = Future()
+        self._tasks.put((fn, args, done))
+        return done
+
+    def _serve(self) -> None:
+        while True:
             try:
-                if self.inbox.poll(0):
-                    kind, value = self.inbox.recv()
-                    if kind == "failed":
-                        self._failure = _write_error(value)
-            except (EOFError, OSError):  # it has gone (or this end is closed): nothing came
-                pass
-        return self._failure
+                fn, args, done = self._tasks.get(timeout=0.25)
+            except Empty:
+                if threading.main_thread().is_alive():
+                    continue
+                # the main thread has ended (the interpreter is exiting: an exception nobody
+                # caught, say) and nobody ended the recording: it is written whole, as abort
+                # would, under the partial name
+                fn, args, done = self._abort, (), Future()
+            last = fn in (self._finish, self._abort)
+            if self.failure is not None and not last:
+                done.set_result(None)  # the recording failed: nothing more is sent
+                continue
+            try:
+                done.set_result(fn(*args))
+            except BaseException as exc:  # noqa: BLE001 - kept, and raised in the recorder's thread
+                if isinstance(exc, RecordingError):
+                    failure = exc
+                elif isinstance(exc, OSError):
+                    failure = _write_error(self.partial, exc)
+                else:
+                    failure = RecordingError(f"the recording {self.partial} failed: {type(exc).__name__}: {exc}")
+                if self.failure is None:
+                    self.failure = failure
+                done.set_exception(self.failure)
+                if last:
+                    self._release()
+            if last:
+                return
 
-    def _gone(self) -> RecordingError:
-        failure = self.failure()  # a writer that failed to write said why before it exited
+    # --- tasks (in the recording thread) ---
+
+    def _open(self, header: dict) -> None:
+        rr = _rerun()
+        self._file = open(self.partial, "wb")  # noqa: SIM115 - closed by finish or abort
+        # rerun's recording properties (the start time) are sent once both sinks are there: sent
+        # at once, they would reach only the first
+        rec = rr.RecordingStream(APP_ID, send_properties=False)
+        self._rec = rec
+        self._inc, self._full = rec.binary_stream(), rec.binary_stream()
+        desired = np.asarray(header["desired"], float)
+        rec.set_sinks(self._inc, self._full, default_blueprint=blueprint(desired))
+        rec.send_recording_start_time_nanos(header["start_ns"])
+        rec.send_recording_name(header["name"])
+        rec.send_property("run", rr.AnyValues(**header["properties"]))
+        rec.log("/world/vehicle/hull", rr.Ellipsoids3D(half_sizes=[list(header["hull"])], colors=[[240, 200, 40]],
+                                                      fill_mode="solid"), static=True)
+        rec.log("/world/desired_path_m", rr.LineStrips3D([desired], colors=[[80, 160, 255]]), static=True)
+        for name, labels in SERIES.items():
+            rec.log(f"/timeseries/{name}", rr.SeriesLines(names=list(labels)), static=True)
+        self._write_increment(with_header=True)
+
+    def _rows(self, parts: list[tuple], last: bool) -> None:
+        """Send a block of rows in columns; write the new messages to the file unless ``last``
+        (the run's last row: ``finish`` writes the whole file next)."""
+        t, x, u1, u2, pd = (np.concatenate(p) for p in zip(*parts))
+        if last:
+            self._last_increment()
+        rr = _RERUN
+        p, q = x[:, 0:3], x[:, 3:7]
+        ep = _to_body(q, p - pd)  # e_p of (7)
+        thrust = np.zeros((len(t), 3))
+        thrust[:, 0] = THRUST_SCALE * u1  # u1 acts along body x
+        rec = self._rec
+        idx = [rr.TimeColumn("time", duration=_duration_ns(t))]
+        rec.send_columns("/world/vehicle", indexes=idx,
+                         columns=rr.Transform3D.columns(translation=p, quaternion=q[:, [1, 2, 3, 0]]))  # x, y, z, w
+        rec.send_columns("/world/vehicle/thrust_1cm_per_N", indexes=idx, columns=rr.Arrows3D.columns(vectors=thrust))
+        rec.send_columns("/world/vehicle/torque_10cm_per_Nm", indexes=idx,
+                         columns=rr.Arrows3D.columns(vectors=TORQUE_SCALE * u2))
+        for name, values in (("e_p_body_m", np.c_[ep, np.linalg.norm(ep, axis=1)]), ("position_m", np.c_[p, pd]),
+                             ("u1_N", u1), ("u2_Nm", u2)):
+            rec.send_columns(f"/timeseries/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=values))
+        self._dirty = True
+        self._paths.append(p)
+        self._path_logged = False
+        if not last:
+            self._log_path()
+            self._write_increment()
+
+    def _finish(self, completed: bool, t: np.ndarray, mon: dict | None) -> Path:
+        """Add the monitors (V, its bound and the margins), write the file whole and rename it
+        if ``completed``."""
+        return self._end(completed, t, mon)
+
+    def _abort(self) -> Path:
+        """Write what was recorded whole, under the partial name."""
+        return self._end(False, None, None)
+
+    def _end(self, completed: bool, t, mon) -> Path:
+        """After a failure: a file that could not be written is left as it is (it would fail
+        again) and the failure raised; after another failure (rerun's, say), what was sent is
+        still written whole, under the partial name, before the failure is raised."""
+        failure = self.failure
+        if isinstance(failure, RecordingWriteError) or (failure is not None and self._rec is None):
+            raise failure
+        self._last_increment()
+        if failure is None and mon and len(t):
+            rr = _RERUN
+            idx = [rr.TimeColumn("time", duration=_duration_ns(t))]
+            self._rec.send_columns("/timeseries/lyapunov", indexes=idx,
+                                   columns=rr.Scalars.columns(scalars=np.c_[mon["V"], mon["V_bound"]]))
+            self._rec.send_columns("/timeseries/margins", indexes=idx, columns=rr.Scalars.columns(
+                scalars=np.c_[mon["margin_rho1"], mon["margin_rho2"], mon["margin_eq40"], mon["margin_bound"]]))
+        self._close()
         if failure is not None:
-            self.close()
-            return failure
+            raise failure
+        if not completed:
+            return self.partial
         try:
-            code = self.proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:  # its pipe is closed but it still runs: end it
-            self.proc.kill()
-            self.proc.wait()
-            return RecordingError(f"the recording writer (process {self.proc.pid}) stopped reading its input")
-        return RecordingError(f"the recording writer (process {self.proc.pid}) exited with code {code}")
+            os.replace(self.partial, self.path)
+        except OSError as exc:
+            raise _write_error(self.partial, exc) from None
+        return self.path
 
-    def send(self, msg: tuple) -> None:
+    def _log_path(self) -> None:
+        if not self._path_logged:
+            rr = _RERUN
+            self._rec.log("/world/actual_path_m",
+                          rr.LineStrips3D([np.concatenate(self._paths)], colors=[[255, 90, 60]]), static=True)
+            self._path_logged = True
+
+    def _write(self, data) -> None:
         try:
-            self.outbox.send(msg)
-        except OSError:  # BrokenPipeError: it has exited
-            raise self._gone() from None
+            self._file.write(data)
+            self._file.flush()  # to the OS now: a full disk says so here, and a killed run keeps it
+        except OSError as exc:
+            raise _write_error(self.partial, exc) from None
 
-    def answer(self, timeout_s: float = ANSWER_TIMEOUT_S):
-        deadline = time.monotonic() + timeout_s
-        while not self.inbox.poll(0.2):
-            if not self.alive():
-                raise self._gone()
-            if time.monotonic() > deadline:
-                self.close()
-                raise RecordingError(f"the recording writer (process {self.proc.pid}) did not answer within "
-                                     f"{timeout_s:g} s")
-        try:
-            kind, value = self.inbox.recv()
-        except (EOFError, OSError):
-            raise self._gone() from None
-        if kind == "failed":
-            self._failure = _write_error(value)
-            raise self._failure
-        if kind != "ok":
-            raise RecordingError(f"the recording writer failed: {value}")
-        return value
+    def _write_increment(self, with_header: bool = False) -> None:
+        """The messages sent since the first sink was last read, appended to the file."""
+        self._write(_frames(self._inc.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S), with_header))
+        self._dirty = False
 
-    def close(self, wait: bool = True) -> None:
-        """End its input (it closes any open recording and exits); ``wait`` for it to exit."""
-        for conn in (self.outbox, self.inbox):
-            conn.close()
-        if not wait:
+    def _last_increment(self) -> None:
+        """From here on only the second sink (the whole stream, written at the end) is sent to:
+        what the first holds is written first, and it is dropped empty."""
+        if self._inc is None:
             return
+        if self._dirty:
+            self._write_increment()
+        self._rec.set_sinks(self._full)
+        self._inc.read(flush=False)  # empty: what rerun had batched for it was read above
+        self._inc = None
+
+    def _close(self) -> None:
+        """Write the whole stream (rerun's footer included) over the file and ``fsync`` it."""
+        self._log_path()
+        whole = self._full.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
         try:
-            self.proc.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
+            self._file.seek(0)
+            self._file.truncate()  # the pages written so far are given back first: a full disk
+            self._file.write(whole)  # then leaves a shorter file that still reads back
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+        except OSError as exc:
+            raise _write_error(self.partial, exc) from None
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        """Close the file (if still open) and let rerun's stream go, its sinks read empty (rerun
+        warns of a sink dropped with data in it)."""
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:  # a failed write's buffer: the failure is reported already
+                pass
+            self._file = None
+        if self._rec is not None:
+            try:
+                for sink in (self._inc, self._full):
+                    if sink is not None:
+                        sink.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
+                self._rec.disconnect()
+            except Exception:  # noqa: BLE001 - nothing is left to write; what failed is reported
+                pass
+            self._rec = self._inc = self._full = None
 
 
-def _write_error(info: dict) -> RecordingWriteError:
-    return RecordingWriteError(info["filename"], info.get("errno"), info.get("strerror") or info.get("detail", ""))
+def _to_body(q: np.ndarray, d: np.ndarray) -> np.ndarray:
+    from uuv_mujoco.paper.kinematics import to_body
 
-
-_IDLE: list[_Writer] = []
-_LOCK = threading.Lock()
-
-
-def start_writer() -> None:
-    """Start a writer process now (it needs about a second for its imports), for the next
-    :class:`RunRecorder` of this process to use."""
-    with _LOCK:
-        if not any(w.alive() for w in _IDLE):
-            _IDLE.append(_Writer())
-
-
-def _take_writer() -> _Writer:
-    with _LOCK:
-        while _IDLE:
-            w = _IDLE.pop()
-            if w.alive():
-                return w
-    return _Writer()
-
-
-def _give_back(w: _Writer) -> None:
-    with _LOCK:
-        _IDLE.append(w)
-
-
-@atexit.register
-def _close_idle_writers() -> None:
-    """At exit: idle writers hold no recording; they exit when their input ends, unwaited for."""
-    with _LOCK:
-        while _IDLE:
-            _IDLE.pop().close(wait=False)
+    return to_body(q, d)
 
 
 def _properties(scenario, plant: str, controller=None) -> dict:
@@ -282,7 +468,7 @@ class RunRecorder:
 
     def __init__(self, path: str | Path, scenario, plant: str, hull_semi_axes, desired_path: np.ndarray,
                  flush_every_s: float = 1.0, controller=None):
-        self.path = Path(path).absolute()  # the writer process may have another working directory
+        self.path = Path(path).absolute()  # the caller's working directory, now, whatever happens later
         if self.path.suffix != ".rrd":
             raise RecordingError(f"a recording's name must end in .rrd, got {self.path}")
         _check_writable(self.path)
@@ -290,87 +476,73 @@ class RunRecorder:
         self.rows_written = 0
         self.flush_every_s = float(flush_every_s)
         self._held: list[tuple] = []
-        self._failed: RecordingError | None = None  # the writer's failure, reported at the end
         self._last_sent = time.perf_counter()
         # a completed run's last row (rows up to it are sent at once; finish sends anything held)
         self._end_s = float(scenario.duration) - 0.5 * float(scenario.log_period)
         header = dict(
-            path=str(self.path), partial=str(self.partial), name=f"{scenario.name} on {plant}",
+            path=self.path, partial=self.partial, name=f"{scenario.name} on {plant}", start_ns=time.time_ns(),
             properties=_properties(scenario, plant, controller), hull=tuple(float(a) for a in hull_semi_axes),
-            desired=np.asarray(desired_path, float),
+            desired=np.array(desired_path, float),
         )
-        self._writer = _take_writer()
-        self._writer.send(("open", header))
+        self._thread: _Thread | None = _Thread(header)
 
     def rows(self, t, x, u1, u2, pd) -> None:
         """Take a block of rows (t (N,), x (N, 13), u1 (N,), u2 (N, 3), p_d (N, 3)).
 
-        What is held goes to the writer, which writes it and starts a flush to disk, once
-        ``flush_every_s`` of wall time has passed since the last time (a run killed mid-way
-        loses at most about that much), and with the run's last row, which then is written
-        while the run computes its monitors. Few large messages cost the run less than many.
+        What is held goes to the recording thread, which sends it in columns and writes it to
+        the file, once ``flush_every_s`` of wall time has passed since the last time (a run
+        killed mid-way loses at most about that much), and with the run's last row, which the
+        thread then sends while the run computes its monitors. The run itself only copies rows.
 
-        Raises :class:`RecordingWriteError` once the writer has reported that the file cannot be
-        written (a full disk, say): the run stops, since nothing more of it could be kept.
+        Raises :class:`RecordingWriteError` once a write of the file has failed (a full disk,
+        say): the run stops, since nothing more of it could be kept. After another failure the
+        run goes on unrecorded and :meth:`finish` (or :meth:`abort`) says why.
         """
-        if len(t) == 0:
+        if len(t) == 0 or self._thread is None:
             return
-        if self._failed is None and self._writer is not None:
-            self._failed = self._writer.failure()
-        if self._failed is not None:
-            if isinstance(self._failed, RecordingWriteError):
-                raise self._failed
+        failure = self._thread.failure
+        if failure is not None:
+            if isinstance(failure, RecordingWriteError):
+                raise failure
             return
         self._held.append(tuple(np.array(a, float) for a in (t, x, u1, u2, pd)))
-        if t[-1] >= self._end_s or time.perf_counter() - self._last_sent >= self.flush_every_s:
-            self._send_held()
-            if isinstance(self._failed, RecordingWriteError):
-                raise self._failed
+        last = t[-1] >= self._end_s
+        if last or time.perf_counter() - self._last_sent >= self.flush_every_s:
+            self._send_held(last)
 
-    def _send_held(self) -> None:
-        """Send what is held. If the writer has gone, the run goes on unrecorded and
-        :meth:`finish` (or :meth:`abort`) reports why (:meth:`rows` raises if it went because
-        the file could not be written)."""
-        if self._held and self._failed is None:
-            block = tuple(np.concatenate(parts) for parts in zip(*self._held))
-            try:
-                self._writer.send(("rows",) + block)
-                self.rows_written += len(block[0])
-            except RecordingError as exc:
-                self._failed = exc
-        self._held.clear()
+    def _send_held(self, last: bool = False) -> None:
+        if self._held:
+            self.rows_written += sum(len(part[0]) for part in self._held)
+            self._thread.submit(self._thread._rows, self._held, last)
+            self._held = []
         self._last_sent = time.perf_counter()
 
     def finish(self, result) -> Path:
-        """Add the monitors, close the file, and move it to its final name if the run completed
-        (else it stays ``.partial.rrd``). Returns the file written, once it is on disk."""
+        """Add the monitors, write the file whole and move it to its final name if the run
+        completed (else it stays ``.partial.rrd``). Returns the file written, once it is on disk."""
         mon = result.mon or None
         if mon:
             mon = {k: np.asarray(mon[k], float) for k in ("V", "V_bound", "margin_rho1", "margin_rho2",
                                                           "margin_eq40", "margin_bound")}
-        return self._end(("finish", bool(result.completed), np.asarray(result.t, float), mon))
+        return self._end("_finish", (bool(result.completed), np.asarray(result.t, float), mon))
 
     def abort(self) -> Path:
-        """Close the file after a failure; the rows recorded so far stay in ``.partial.rrd``.
-        Raises :class:`RecordingError` if the recording had failed (the file is kept)."""
-        return self._end(("abort",))
+        """Write the file whole after a failure; the rows recorded so far stay in
+        ``.partial.rrd``. Raises :class:`RecordingError` if the recording had failed (the file
+        is kept)."""
+        return self._end("_abort", ())
 
-    def _end(self, msg: tuple) -> Path:
-        if self._writer is None:
+    def _end(self, task: str, args: tuple) -> Path:
+        if self._thread is None:
             raise RecordingError(f"the recording {self.path} is already closed")
-        self._send_held()
-        w, self._writer = self._writer, None
+        self._send_held(last=True)  # the whole file is written next: no need to append them first
+        thread, self._thread = self._thread, None
+        done = thread.submit(getattr(thread, task), *args)
         try:
-            failed = self._failed or w.failure()
-            if failed is not None:
-                raise failed
-            w.send(msg)
-            written = Path(w.answer())
-        except RecordingError:
-            w.close()
-            raise
-        _give_back(w)
-        return written
+            return done.result(timeout=ANSWER_TIMEOUT_S)
+        except _Timeout:
+            raise RecordingError(f"the recording {self.partial} was not written within "
+                                 f"{ANSWER_TIMEOUT_S:g} s") from None
 
 
 def read_recording(path: str | Path) -> dict:
@@ -380,15 +552,54 @@ def read_recording(path: str | Path) -> dict:
     {entity: {component: list}}, "properties": {name: {key: value}}, "blueprint": [{"class", "name",
     "origin"} of each stored view]}``.
     Time-indexed chunks of one entity are concatenated and sorted by time. ``"complete"`` is
-    False for a file without rerun's footer (its writer was killed before closing it).
+    False for a file without rerun's footer (its run was killed before the recording was
+    closed); such a file is read up to its last whole message (a write cut short by the kill,
+    or by a full disk, leaves part of one at the end, which rerun's reader refuses).
     """
+    with _whole_messages(Path(path)) as readable:
+        return _read(readable)
+
+
+@contextlib.contextmanager
+def _whole_messages(path: Path):
+    """``path`` itself, or, if it has no footer and ends in part of a message, a temporary
+    copy of it up to its last whole message."""
+    head = None
+    with open(path, "rb") as f:
+        size = f.seek(0, os.SEEK_END)
+        f.seek(max(0, size - _FOOTER_TAIL.size))
+        footer = f.read().startswith(b"RRF2FOOT")  # a file closed as rerun closes it
+        if not footer and size > _STREAM_HEADER:
+            end = off = _STREAM_HEADER
+            while off + _MESSAGE_HEADER.size <= size:
+                f.seek(off)
+                _kind, length = _MESSAGE_HEADER.unpack(f.read(_MESSAGE_HEADER.size))
+                off += _MESSAGE_HEADER.size + length
+                if off > size:
+                    break
+                end = off
+            if end < size:
+                f.seek(0)
+                head = f.read(end)
+    if head is None:
+        yield path
+        return
+    fd, tmp = tempfile.mkstemp(suffix=".rrd", prefix=path.stem + ".")
+    try:
+        with os.fdopen(fd, "wb") as out:
+            out.write(head)
+        yield Path(tmp)
+    finally:
+        os.remove(tmp)
+
+
+def _read(path: Path) -> dict:
     from rerun.chunk import RrdReader
 
-    path = Path(path)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         reader = RrdReader(str(path))
-    # a file whose writer was killed has no footer (rerun warns); it is read by a full scan
+    # a file whose run was killed has no footer (rerun warns); it is read by a full scan
     out: dict = {"series": {}, "static": {}, "properties": {},
                  "complete": not any("no footer" in str(w.message) for w in caught)}
     parts: dict = {}
