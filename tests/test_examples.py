@@ -3,8 +3,8 @@
 Each script is run in a subprocess with this interpreter, the working directory a temporary
 folder (so nothing depends on being started from the repository), and exits 0 only if its own
 checks hold; the test also looks for the line that states the result. The whole file takes about
-20-30 s: every script runs its full duration except ``read_recording.py`` (the recording's writer
-process costs seconds of its own) and the second ``step_plant.py`` run.
+20-30 s: every script runs its full duration except ``read_recording.py`` (shortened) and the second
+``step_plant.py`` run.
 """
 
 from __future__ import annotations
