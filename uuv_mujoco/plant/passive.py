@@ -17,9 +17,11 @@ to the water (v_r = v without a current). MuJoCo's rigid body then has m_RB v̇ 
 = m_RB v̇*: the body obeys (5) exactly, at every stage of every integrator.
 
 The callback is one global per process (``mujoco.set_mjcb_passive``). It is a native function
-(a numba ``cfunc``): Python is never entered during ``mj_step``. Plants register their
-``mjData`` in a process-wide table; the callback finds the calling ``mjData`` there and does
-nothing for any other (so a foreign model stepped meanwhile is left as MuJoCo computes it).
+(a numba ``cfunc``, cached on disk like the package's other kernels): Python is never entered
+during ``mj_step``. Plants register their ``mjData`` in a process-wide table; the callback
+finds the calling ``mjData`` there and does nothing for any other (so a foreign model stepped
+meanwhile is left as MuJoCo computes it). The cached code holds no address of this process:
+it reaches the table through an external symbol registered at import (``_table_ptr``).
 A non-finite state makes the callback add nothing and raise a flag, which
 :class:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant` turns into an exception after the step.
 
@@ -38,12 +40,15 @@ from __future__ import annotations
 import ctypes
 import threading
 
+import llvmlite.binding as llvm
 import mujoco
 import numba as nb
 import numpy as np
+from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from . import mujoco_log
 
 __all__ = ["PassiveCallbackError", "Registration", "register", "N_PARAMS", "callback_word", "describe_current"]
@@ -98,13 +103,36 @@ def _int_to_ptr(dtype):
 
 
 _int_to_f64ptr = _int_to_ptr(types.float64)
-_int_to_i64ptr = _int_to_ptr(types.int64)
 
 
 _NC = len(_COLS)
 # The table the native callback reads: one row per registered mjData (0 = free row).
 _TABLE = np.zeros((MAX_PLANTS, _NC), dtype=np.int64)
 _TABLE_ADDR = int(_TABLE.ctypes.data)
+
+# The callback is cached on disk (numba ``cache=True``: compiling it takes about a second), so
+# its code must not hold this process's table address. It reaches the table through an
+# external symbol, which LLVM resolves when the code is linked into the process, compiled
+# afresh or loaded from the cache: the symbol is registered here, at import, before the
+# callback can be built. Its name carries the table's layout (frozen into the code).
+_TABLE_SYMBOL = f"uuv_mujoco_passive_table_{MAX_PLANTS}x{_NC}"
+llvm.add_symbol(_TABLE_SYMBOL, _TABLE_ADDR)
+
+
+@intrinsic
+def _table_ptr(typingctx):
+    """The address of the callback table: a declared external global, resolved per process."""
+    sig = types.CPointer(types.int64)()
+
+    def codegen(context, builder, signature, args):
+        module = builder.module
+        gv = module.globals.get(_TABLE_SYMBOL)
+        if gv is None:
+            gv = ir.GlobalVariable(module, ir.IntType(64), name=_TABLE_SYMBOL)
+            gv.linkage = "external"
+        return builder.bitcast(gv, context.get_value_type(types.CPointer(types.int64)))
+
+    return sig, codegen
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -205,48 +233,48 @@ def passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
     return True
 
 
-def _build_callback(table_addr: int, nrows: int, ncol: int):
-    @nb.cfunc(types.void(types.voidptr, types.voidptr), nopython=True, error_model="numpy")
-    def _mjcb_passive(m, d):
-        daddr = _voidptr_to_int(d)
-        table = nb.carray(_int_to_i64ptr(table_addr), (nrows, ncol))
-        row = -1
-        for k in range(nrows):
-            if table[k, 0] == daddr:
-                row = k
-                break
-        if row < 0:
-            return
-        prm = nb.carray(_int_to_f64ptr(table[row, 6]), (N_PARAMS,))
-        nq = int(prm[QPOSADR]) + 7
-        nv = int(prm[DOFADR]) + 6
-        qpos = nb.carray(_int_to_f64ptr(table[row, 1]), (nq,))
-        qvel = nb.carray(_int_to_f64ptr(table[row, 2]), (nv,))
-        ctrl = nb.carray(_int_to_f64ptr(table[row, 3]), (4,))
-        qfrc_passive = nb.carray(_int_to_f64ptr(table[row, 4]), (nv,))
-        qfrc_fluid = nb.carray(_int_to_f64ptr(table[row, 5]), (nv,))
-        status = nb.carray(_int_to_f64ptr(table[row, 7]), (2,))
-        out = np.empty(6)
-        status[0] += 1.0
-        if passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
-            b = nv - 6
-            for i in range(6):
-                qfrc_passive[b + i] += out[i]
-        else:
-            status[1] = 1.0
+_SIGNATURE = types.void(types.voidptr, types.voidptr)
 
-    return _mjcb_passive
+
+def _mjcb_passive(m, d):
+    """``mjcb_passive(m, d)``: compiled by :func:`_native` (a cached ``cfunc``), never run in Python."""
+    daddr = _voidptr_to_int(d)
+    table = nb.carray(_table_ptr(), (MAX_PLANTS, _NC))
+    row = -1
+    for k in range(MAX_PLANTS):
+        if table[k, 0] == daddr:
+            row = k
+            break
+    if row < 0:
+        return
+    prm = nb.carray(_int_to_f64ptr(table[row, 6]), (N_PARAMS,))
+    nq = int(prm[QPOSADR]) + 7
+    nv = int(prm[DOFADR]) + 6
+    qpos = nb.carray(_int_to_f64ptr(table[row, 1]), (nq,))
+    qvel = nb.carray(_int_to_f64ptr(table[row, 2]), (nv,))
+    ctrl = nb.carray(_int_to_f64ptr(table[row, 3]), (4,))
+    qfrc_passive = nb.carray(_int_to_f64ptr(table[row, 4]), (nv,))
+    qfrc_fluid = nb.carray(_int_to_f64ptr(table[row, 5]), (nv,))
+    status = nb.carray(_int_to_f64ptr(table[row, 7]), (2,))
+    out = np.empty(6)
+    status[0] += 1.0
+    if passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
+        b = nv - 6
+        for i in range(6):
+            qfrc_passive[b + i] += out[i]
+    else:
+        status[1] = 1.0
 
 
 _lock = threading.Lock()
-_callback = None  # the compiled cfunc, built on first use (about 1 s)
+_callback = None  # the cfunc, built on first use (loaded from numba's cache: ~0.1 s; compiled: ~1 s)
 _active = 0
 
 
 def _native():
     global _callback
     if _callback is None:
-        _callback = _build_callback(_TABLE_ADDR, MAX_PLANTS, _NC)
+        _callback = nb.cfunc(_SIGNATURE, nopython=True, error_model="numpy", cache=True)(_mjcb_passive)
     return _callback
 
 
