@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -115,7 +116,16 @@ def _out_dir(path: Path) -> Path:
 
 
 def _cmd_run(args) -> int:
-    from uuv_mujoco_viz.figures import run_figures
+    from uuv_mujoco_viz.figures import figure_drawer
+
+    figures = figure_drawer()  # a process that imports matplotlib from now on and draws the figures beside ours
+    try:
+        return _cmd_run_with(args, figures)
+    finally:
+        figures.close()
+
+
+def _cmd_run_with(args, figures) -> int:
     from uuv_mujoco_viz.recording import RecordingError, RunRecorder
 
     from .closed_loop import run
@@ -136,11 +146,11 @@ def _cmd_run(args) -> int:
     controller = sc.make_controller(load_vehicle(sc.vehicle), plant)
     folder = Path(args.out) if args.out else default_folder("out", f"{sc.name}-{plant}")
     with claim(folder, stale=RUN_OUTPUTS) as out:  # one run at a time; an earlier run's outputs go first
-        return _run_into(out, args, sc, plant, controller, run, run_figures, hull_semi_axes, RunRecorder,
+        return _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, RunRecorder,
                          RecordingError)
 
 
-def _run_into(out, args, sc, plant, controller, run, run_figures, hull_semi_axes, RunRecorder, RecordingError) -> int:
+def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, RunRecorder, RecordingError) -> int:
     if not os.access(out, os.W_OK | os.X_OK):
         raise ValueError(f"the output folder {out} is not writable")
     recorder = None
@@ -168,6 +178,8 @@ def _run_into(out, args, sc, plant, controller, run, run_figures, hull_semi_axes
                           f"in {exc.filename}") from None
         raise
     progress.close()
+    if len(res.t) > 1:
+        figures.submit(res, out)  # drawn meanwhile where the drawer is another process
     s = res.summary()
     outputs = {}
     recording_failed = False
@@ -183,7 +195,7 @@ def _run_into(out, args, sc, plant, controller, run, run_figures, hull_semi_axes
         from uuv_mujoco_viz.figures import FigureError
 
         try:
-            outputs["figures"] = [str(p) for p in run_figures(res, out)]
+            outputs["figures"] = [str(p) for p in figures.result()]
         except FigureError as exc:  # the figures written before it are kept and listed; the summary says so
             outputs["figures"] = [str(p) for p in exc.written]
             outputs["figures_error"] = str(exc)
@@ -456,7 +468,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: the cyclic garbage collector's thresholds for the program (Python's are 700, 10, 10): its
+#: imports (numba, scipy, mujoco, rerun) make about a million objects, over which the defaults
+#: run some 500 collections, three of them full (0.3-0.5 s); collected the same, less often
+GC_THRESHOLDS = (10_000, 20, 20)
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:  # the program itself (the console script, python -m), not a call from Python
+        gc.set_threshold(*GC_THRESHOLDS)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -476,6 +496,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uuv-mujoco: internal error: {type(exc).__name__}: {_one_line(exc)} (set UUV_MUJOCO_TRACEBACK=1 for "
               "the traceback, and please report it)", file=sys.stderr)
         return 3
+    finally:
+        if argv is None:  # the program itself (the console script, python -m): the interpreter exits next
+            # its exit would have the collector walk every object of numba, matplotlib, mujoco... (0.3-0.7 s);
+            # frozen, it skips them (what is freed is freed by reference counts, cycles are left to the OS).
+            # Every output is closed by now; atexit handlers still run.
+            gc.freeze()
 
 
 def _one_line(exc: BaseException) -> str:

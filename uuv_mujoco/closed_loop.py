@@ -50,7 +50,6 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .control import check_controller, controller_name, is_paper_law
 from .paper.controller import Controller, theta2
@@ -530,6 +529,8 @@ class Peaks:
 
 
 def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
+    from scipy.integrate import solve_ivp  # here: a MuJoCo run does not need scipy.integrate (0.3 s to import)
+
     if any(sc.sensor_noise):
         raise ValueError("sensor noise needs the MuJoCo plant: the analytic model integrates the continuous law "
                          "in an adaptive integrator, where sampled noise has no meaning")

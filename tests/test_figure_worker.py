@@ -1,0 +1,78 @@
+"""The command line's figure worker (uuv_mujoco_viz.figures.FigureWorker): the same files as
+drawn in this process, the same FigureError, and drawn here whenever the worker fails."""
+
+import errno
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from uuv_mujoco_viz import figures
+from uuv_mujoco_viz.figures import FigureError, FigureWorker, run_figures
+
+from uuv_mujoco.closed_loop import run
+from uuv_mujoco.scenario import load_scenario
+
+NAMES = ["trajectory.png", "position_error.png", "inputs.png", "lyapunov.png"]
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return run(load_scenario("default").replace(duration=2.0))
+
+
+def _worker() -> FigureWorker:
+    proc = subprocess.Popen([sys.executable, "-P", "-c", figures._WORKER_CODE], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    return FigureWorker(proc)
+
+
+def test_the_worker_writes_the_same_files_and_is_kept_for_the_next_run(short_run, tmp_path):
+    (tmp_path / "here").mkdir()
+    run_figures(short_run, tmp_path / "here")
+    worker = _worker()
+    for k in range(2):  # the second run of the process is drawn by the same, idle worker
+        folder = tmp_path / f"worker{k}"
+        folder.mkdir()
+        paths = worker.submit(short_run, folder).result()
+        assert paths == [folder / n for n in NAMES]
+        for n in NAMES:
+            assert (folder / n).read_bytes() == (tmp_path / "here" / n).read_bytes(), n
+        pid = worker._proc.pid
+        worker.close()
+        worker = figures.figure_drawer()
+        assert isinstance(worker, FigureWorker) and worker._proc.pid == pid
+    worker.close()
+
+
+def test_a_figure_the_worker_cannot_write_raises_the_same_error(short_run, tmp_path):
+    errors = {}
+    for where in ("here", "worker"):
+        folder = tmp_path / where
+        (folder / "inputs.png").mkdir(parents=True)  # a folder where the third figure goes
+        (folder / "inputs.png" / "x").touch()
+        drawer = figures._Here() if where == "here" else _worker()
+        with pytest.raises(FigureError) as caught:
+            drawer.submit(short_run, folder).result()
+        drawer.close()
+        exc = caught.value
+        written = [p.relative_to(folder) for p in exc.written]
+        errors[where] = (Path(exc.filename).relative_to(folder), exc.errno, written)
+    assert errors["worker"] == errors["here"]
+    assert errors["here"] == (Path("inputs.png"), errno.EISDIR, [Path("trajectory.png"), Path("position_error.png")])
+
+
+def test_a_worker_that_died_or_does_not_answer_means_the_figures_are_drawn_here(short_run, tmp_path, monkeypatch):
+    dead = _worker()
+    dead._proc.kill()
+    dead._proc.wait()
+    assert dead.submit(short_run, tmp_path).result() == [tmp_path / n for n in NAMES]
+    dead.close()
+    monkeypatch.setattr(figures, "WORKER_TIMEOUT_S", 0.0)  # it cannot have answered yet: killed, drawn here
+    slow = _worker()
+    folder = tmp_path / "slow"
+    folder.mkdir()
+    assert slow.submit(short_run, folder).result() == [folder / n for n in NAMES]
+    proc = slow._proc
+    slow.close()
+    assert proc.wait(timeout=10) != 0
