@@ -20,17 +20,21 @@ the difference (env − plant) per step in units of the bare step; the issue's t
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-import uuv_mujoco.envs as envs
-from uuv_mujoco.compare import default_initial_state
-from uuv_mujoco.plant.model_file import compile_scene
-from uuv_mujoco.plant.mujoco_plant import MujocoPlant
-from uuv_mujoco.scenario import load_scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import uuv_mujoco.envs as envs  # noqa: E402
+from baseline import BareStep  # noqa: E402
+from uuv_mujoco.compare import default_initial_state  # noqa: E402
+from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
+from uuv_mujoco.scenario import load_scenario  # noqa: E402
 
 TARGET_BARE_STEPS = 3.0
 
@@ -71,20 +75,7 @@ def main(argv=None) -> int:
     every = spec.steps_per_control
     n = min(args.steps, int(round(sc.duration / spec.control_period)))
 
-    # bare: the same scene, timestep and integrator, stepped before any plant installs the callback
-    bare_model = compile_scene(sc.vehicle)
-    bare_model.opt.timestep = spec.timestep
-    bare_model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{spec.integrator.upper()}")
-    bare_data = mujoco.MjData(bare_model)
-    assert mujoco.get_mjcb_passive() is None, "a passive callback is installed: the bare step would not be bare"
-
-    def bare():
-        mujoco.mj_resetData(bare_model, bare_data)
-        bare_data.qvel[:] = [0.3, -0.1, 0.2, 0.1, 0.2, -0.3]
-        t = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(bare_model, bare_data)
-        return (time.perf_counter() - t) / n
+    bare = BareStep(sc, n)  # the same scene, timestep and integrator, no plant open
 
     # rounds interleave the four, so that a change of machine load hits all of them; the bare step
     # runs with no plant open (the last plant to close uninstalls the callback)

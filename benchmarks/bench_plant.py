@@ -10,14 +10,19 @@ the ratio; the issue's target is a ratio of at most 3.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from uuv_mujoco.compare import default_initial_state
-from uuv_mujoco.plant.model_file import compile_scene
-from uuv_mujoco.plant.mujoco_plant import MujocoPlant
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from baseline import BareStep  # noqa: E402
+
+from uuv_mujoco.compare import default_initial_state  # noqa: E402
+from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
+from uuv_mujoco.scenario import load_scenario  # noqa: E402
 
 TARGET_RATIO = 3.0
 
@@ -32,20 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=20000)
     args = ap.parse_args(argv)
     n = args.steps
-    # bare: the same scene compiled by itself, stepped before any plant installs the callback
-    bare_model = compile_scene(args.vehicle)
-    bare_data = mujoco.MjData(bare_model)
-    assert mujoco.get_mjcb_passive() is None
-    # zero input on both: without the callback's damping a constant thrust would run away
-
-    def bare():
-        mujoco.mj_resetData(bare_model, bare_data)
-        bare_data.qvel[:] = [0.3, -0.1, 0.2, 0.1, 0.2, -0.3]
-        t = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(bare_model, bare_data)
-        return (time.perf_counter() - t) / n
-
+    bare = BareStep(load_scenario("default").replace(vehicle=args.vehicle), n)
     t_bare = _best_of(bare)
     with MujocoPlant(args.vehicle) as plant:
         u2 = np.zeros(3)
