@@ -174,7 +174,7 @@ def test_chunking_for_progress_and_sink_changes_nothing(base):
     b = run(base, loop="native", sink=s2, block_s=0.5, progress=seen.append)
     _same(a, b)
     assert s1.n == s2.n == len(a.t)
-    assert len(seen) > 100
+    assert len(seen) > 50
 
 
 def test_auto_uses_python_for_a_python_controller(base):

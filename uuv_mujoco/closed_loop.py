@@ -316,6 +316,9 @@ def _native_law(ctrl):
 
 #: control updates per call into the native loop when nothing asks for more frequent returns
 NATIVE_CHUNK = 1 << 16
+#: the fewest updates per call when a progress callback asks for returns (about 1 % of the run):
+#: each return costs some 30 µs holding the GIL, which runs on threads of a study share
+NATIVE_CHUNK_MIN = 512
 
 
 def _native_loop(plant, sc, native, noise, rng, t, x, u, pd, peaks, progress, sink, block):
@@ -334,7 +337,7 @@ def _native_loop(plant, sc, native, noise, rng, t, x, u, pd, peaks, progress, si
     pk = np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     chunk = NATIVE_CHUNK
     if progress is not None:
-        chunk = min(chunk, max(1, n // 100))
+        chunk = min(chunk, max(NATIVE_CHUNK_MIN, n // 100))
     if sink is not None:
         chunk = min(chunk, block * sc.log_every)
     no_noise = np.zeros((0, 9))
