@@ -192,11 +192,12 @@ def test_auto_uses_python_for_a_python_controller(base):
 
 def test_a_replaced_callback_is_refused_by_the_native_loop(base):
     """Another library's callback set between two updates (here: from the progress hook)."""
-    other = mujoco.set_mjcb_passive
+    replaced = []
 
     def progress(t):
-        if t > 1.0:
-            other(lambda m, d: None)
+        if t > 1.0 and not replaced:
+            mujoco.set_mjcb_passive(lambda m, d: None)
+            replaced.append(t)
 
     try:
         res = run(base, loop="native", progress=progress)
@@ -204,7 +205,9 @@ def test_a_replaced_callback_is_refused_by_the_native_loop(base):
         mujoco.set_mjcb_passive(None)
     assert res.status == "diverged"
     assert "passive callback was replaced" in res.message
-    assert res.t[-1] < 2.0
+    # the progress call comes after update k's step: the next update's step is refused, unstepped
+    assert replaced and res.t[-1] <= replaced[0] + 2 * base.plant.control_period + 1e-12, (replaced, res.t[-1])
+    assert res.t[-1] < base.duration
 
 
 def test_runs_on_threads_give_the_serial_rows(base):
