@@ -54,8 +54,8 @@ import numpy as np
 from .control import check_controller, controller_name, is_paper_law
 from .paper.controller import Controller, theta2
 from .paper.kinematics import to_body
-from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_U1, O_U2, O_UBAR1, O_Z, FastController, vector_field_kernel
-from .paper.theorem import lyapunov_bound, lyapunov_V, mismatch_margins, theorem1_constants
+from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, FastController, vector_field_kernel
+from .paper.theorem import lyapunov_V, mismatch_margins, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .plant.model_file import load_vehicle
 from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded
@@ -670,18 +670,6 @@ def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np
     Mi = 1.0 / M
     delta = np.array([G.delta1, 0.0, 0.0])
     m40 = consts["eta0"] - np.linalg.norm(-Mi * delta + (Mi - 1.0) * to_body(x[:, 3:7], dpd), axis=1)
-    o = outs[0]  # what the continuous law asks for at the initial state
-    start = {"u1_N": float(o[O_U1]), "u2_Nm": float(np.abs(o[O_U2:O_U2 + 3]).max()),
-             "demanded_w_radps": float(np.linalg.norm(o[O_UBAR1 + 1:O_UBAR1 + 3]))} if n else {}
-    bound = lyapunov_bound(t, V[0], consts["c"], consts["eps"])
-    mon = {
-        "V": V,
-        "V_bound": bound,
-        "margin_bound": bound - V,
-        "margin_rho1": m1,
-        "margin_rho2": m2,
-        "margin_eq40": m40,
-        "margin_eq41": float(2.0 * G.alpha * float(np.min(Mi)) - consts["eps3"]),
-        "start": start,
-    }
-    return mon, consts
+    from .monitors import assemble
+
+    return assemble(t, V, m1, m2, m40, outs[0] if n else None, consts, G, Mi), consts

@@ -29,7 +29,7 @@ from .paper.theorem import lyapunov_bound, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .scenario import Scenario
 
-__all__ = ["batched_monitors"]
+__all__ = ["batched_monitors", "assemble"]
 
 
 def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
@@ -74,18 +74,24 @@ def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.n
         for k in range(n):
             trajectory.sample(t[k], samples[k])
         monitor_rows_sampled(samples, x, *law_args)
-    o = out0  # what the continuous law asks for at the initial state
+    return assemble(t, V, m1, m2, m40, out0 if n else None, consts, G, Mi), consts
+
+
+def assemble(t, V, m1, m2, m40, out0, consts: dict, gains, Mi) -> dict:
+    """The monitors' dict from the per-row arrays: V (35) and its bound (42), the margins of
+    (14), (29), (40), the one number of (41), and what the continuous law asks for at the first
+    row (``out0``, its ``out``; None without rows)."""
+    o = out0
     start = {"u1_N": float(o[O_U1]), "u2_Nm": float(np.abs(o[O_U2:O_U2 + 3]).max()),
-             "demanded_w_radps": float(np.linalg.norm(o[O_UBAR1 + 1:O_UBAR1 + 3]))} if n else {}
+             "demanded_w_radps": float(np.linalg.norm(o[O_UBAR1 + 1:O_UBAR1 + 3]))} if o is not None else {}
     bound = lyapunov_bound(t, V[0], consts["c"], consts["eps"])
-    mon = {
+    return {
         "V": V,
         "V_bound": bound,
         "margin_bound": bound - V,
         "margin_rho1": m1,
         "margin_rho2": m2,
         "margin_eq40": m40,
-        "margin_eq41": float(2.0 * G.alpha * float(np.min(Mi)) - consts["eps3"]),
+        "margin_eq41": float(2.0 * gains.alpha * float(np.min(Mi)) - consts["eps3"]),
         "start": start,
     }
-    return mon, consts
