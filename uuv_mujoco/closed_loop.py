@@ -54,7 +54,7 @@ import numpy as np
 from .control import check_controller, controller_name, is_paper_law
 from .paper.controller import Controller, theta2
 from .paper.kinematics import to_body
-from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, FastController, vector_field_kernel
+from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, vector_field_kernel
 from .paper.theorem import lyapunov_V, mismatch_margins, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .plant.model_file import load_vehicle
@@ -636,14 +636,9 @@ def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np
     law's definitions), or a scenario of the paper's law. ``trajectory`` is the p_d the run
     tracked (default: the law's, or the scenario's).
     """
-    if isinstance(law, Scenario):
-        trajectory = law.trajectory if trajectory is None else trajectory
-        law = law.controller(vehicle, form="continuous")
-    if not is_paper_law(law):
-        raise TypeError(f"Theorem 1's monitors are for the paper's law, not {type(law).__name__}")
-    trajectory = law.trajectory if trajectory is None else trajectory
-    mon_ctrl = FastController(law.M, law.gains, law.theta1_hat, law.theta2_hat, law.rho1, law.rho2, trajectory,
-                              dt=None, J_predict=law.J_predict)
+    from .monitors import assemble, monitor_law
+
+    law, trajectory, mon_ctrl = monitor_law(law, vehicle, trajectory)
     th1 = vehicle.theta1
     th2 = theta2(vehicle.J, vehicle.g, th1)
     M, J = vehicle.M, vehicle.J
@@ -670,6 +665,4 @@ def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np
     Mi = 1.0 / M
     delta = np.array([G.delta1, 0.0, 0.0])
     m40 = consts["eta0"] - np.linalg.norm(-Mi * delta + (Mi - 1.0) * to_body(x[:, 3:7], dpd), axis=1)
-    from .monitors import assemble
-
     return assemble(t, V, m1, m2, m40, outs[0] if n else None, consts, G, Mi), consts

@@ -29,7 +29,21 @@ from .paper.theorem import lyapunov_bound, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .scenario import Scenario
 
-__all__ = ["batched_monitors", "assemble"]
+__all__ = ["batched_monitors", "assemble", "monitor_law"]
+
+
+def monitor_law(law, vehicle: VehicleParams, trajectory=None):
+    """(the paper's law, the trajectory, its continuous form as a FastController) for the monitors:
+    a scenario stands for its law; any other controller is refused (Theorem 1 is about (7)-(31))."""
+    if isinstance(law, Scenario):
+        trajectory = law.trajectory if trajectory is None else trajectory
+        law = law.controller(vehicle, form="continuous")
+    if not is_paper_law(law):
+        raise TypeError(f"Theorem 1's monitors are for the paper's law, not {type(law).__name__}")
+    trajectory = law.trajectory if trajectory is None else trajectory
+    mon_ctrl = FastController(law.M, law.gains, law.theta1_hat, law.theta2_hat, law.rho1, law.rho2, trajectory,
+                              dt=None, J_predict=law.J_predict)
+    return law, trajectory, mon_ctrl
 
 
 def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
@@ -42,14 +56,7 @@ def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.n
     (default: the law's, or the scenario's). A trajectory with a packed form (``native()``) is
     sampled inside the kernel; any other is sampled here, row by row, first.
     """
-    if isinstance(law, Scenario):
-        trajectory = law.trajectory if trajectory is None else trajectory
-        law = law.controller(vehicle, form="continuous")
-    if not is_paper_law(law):
-        raise TypeError(f"Theorem 1's monitors are for the paper's law, not {type(law).__name__}")
-    trajectory = law.trajectory if trajectory is None else trajectory
-    mon_ctrl = FastController(law.M, law.gains, law.theta1_hat, law.theta2_hat, law.rho1, law.rho2, trajectory,
-                              dt=None, J_predict=law.J_predict)
+    law, trajectory, mon_ctrl = monitor_law(law, vehicle, trajectory)
     th1 = vehicle.theta1
     th2 = theta2(vehicle.J, vehicle.g, th1)
     th1_tilde = np.asarray(mon_ctrl.theta1_hat, float) - np.asarray(th1, float)  # (14)
