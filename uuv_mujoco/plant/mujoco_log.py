@@ -39,17 +39,36 @@ _NATIVE_WARNING = ctypes.CFUNCTYPE(None, ctypes.c_char_p)
 _saved = None
 
 
-def find_global(name: str):
-    """A ctypes view of one of MuJoCo's global pointers (``mjcb_passive``, ``mju_user_warning``),
-    or None where it cannot be found. The binding's extension modules link ``libmujoco``; looking
-    the symbol up through them finds the very global the binding sets."""
+def mujoco_libraries():
+    """``ctypes.CDLL``s through which MuJoCo's C symbols resolve, best first: the binding's
+    extension modules (they link ``libmujoco``, so a lookup through them finds the very library
+    the binding uses, on Linux and macOS), then the library files beside the binding (Windows)."""
     import importlib
+    from pathlib import Path
 
+    paths = []
     for module in ("mujoco._callbacks", "mujoco._functions"):
         try:
-            lib = ctypes.CDLL(importlib.import_module(module).__file__)
+            paths.append(importlib.import_module(module).__file__)
+        except (ImportError, AttributeError):
+            continue
+    folder = Path(mujoco.__file__).parent
+    for pattern in ("libmujoco*.so*", "libmujoco*.dylib", "mujoco*.dll"):
+        paths.extend(str(p) for p in sorted(folder.glob(pattern)))
+    for path in paths:
+        try:
+            yield ctypes.CDLL(path)
+        except (OSError, TypeError):
+            continue
+
+
+def find_global(name: str):
+    """A ctypes view of one of MuJoCo's global pointers (``mjcb_passive``, ``mju_user_warning``),
+    or None where it cannot be found (:func:`mujoco_libraries`)."""
+    for lib in mujoco_libraries():
+        try:
             return ctypes.c_void_p.in_dll(lib, name)
-        except (ImportError, OSError, ValueError, AttributeError, TypeError):
+        except (OSError, ValueError, AttributeError, TypeError):
             continue
     return None
 

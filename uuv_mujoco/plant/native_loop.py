@@ -31,9 +31,7 @@ passive callback had been replaced before the step from t_k (nothing stepped).
 from __future__ import annotations
 
 import ctypes
-import importlib
 import sys
-from pathlib import Path
 
 import numba as nb
 import numpy as np
@@ -43,6 +41,7 @@ from numba.extending import intrinsic
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.trajectory import sample_kernel
+from . import mujoco_log
 from .frames import exploded, paper_state_into
 
 __all__ = ["loop_chunk", "mj_step_address", "DONE", "EXPLODED", "NONFINITE_INPUT", "STEP_FAULT",
@@ -180,22 +179,6 @@ def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, 
     return DONE, k1, row, 0
 
 
-def _library_candidates():
-    """Where MuJoCo's C library can be opened: the binding's extension modules (which link it,
-    so its symbols resolve through them on Linux and macOS), then the library file itself."""
-    for module in ("mujoco._functions", "mujoco._structs"):
-        try:
-            yield importlib.import_module(module).__file__
-        except (ImportError, AttributeError):
-            continue
-    import mujoco
-
-    folder = Path(mujoco.__file__).parent
-    for pattern in ("libmujoco*.so*", "libmujoco*.dylib", "mujoco*.dll"):
-        for path in sorted(folder.glob(pattern)):
-            yield str(path)
-
-
 _MJ_STEP = None
 
 
@@ -203,12 +186,11 @@ def mj_step_address() -> int:
     """The address of MuJoCo's C ``mj_step`` (the very library the binding uses)."""
     global _MJ_STEP
     if _MJ_STEP is None:
-        for path in _library_candidates():
+        for lib in mujoco_log.mujoco_libraries():
             try:
-                lib = ctypes.CDLL(path)
                 _MJ_STEP = int(ctypes.cast(lib.mj_step, ctypes.c_void_p).value)
                 break
-            except (OSError, AttributeError):
+            except AttributeError:
                 continue
         else:
             raise RuntimeError("MuJoCo's C library (mj_step) was not found beside the binding "
