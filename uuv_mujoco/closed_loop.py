@@ -283,8 +283,8 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
             raise ValueError(f"controller {about['controller']!r} has no compiled form (native()): "
                              "it runs in the Python loop (loop='python' or 'auto')")
         if native is not None:
-            status, message, row, tk = _native_loop(plant, sc, native, noise if noisy else None, rng, t, x, u, pd,
-                                                    peaks, progress, sink, block)
+            status, message, row, tk = _native_loop(plant, sc, native, noise, noisy, rng, t, x, u, pd, peaks,
+                                                    progress, sink, block)
         else:
             status, message, row, tk = _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks,
                                                     progress, sink, block)
@@ -321,7 +321,7 @@ NATIVE_CHUNK = 1 << 16
 NATIVE_CHUNK_MIN = 512
 
 
-def _native_loop(plant, sc, native, noise, rng, t, x, u, pd, peaks, progress, sink, block):
+def _native_loop(plant, sc, native, noise, noisy, rng, t, x, u, pd, peaks, progress, sink, block):
     """The control updates in the compiled loop, in chunks between which the progress callback
     and the sink are served; the same rows as :func:`_python_loop` (module docstring)."""
     from .plant import native_loop as nl
@@ -346,18 +346,15 @@ def _native_loop(plant, sc, native, noise, rng, t, x, u, pd, peaks, progress, si
     tk = 0.0
     while k <= n:
         k1 = min(n + 1, k + chunk)
-        z = rng.standard_normal((k1 - k, 9)) if noise is not None else no_noise
+        z = rng.standard_normal((k1 - k, 9)) if noisy else no_noise
         code, k_end, row, bad = plant.run_native(
             nl.loop_chunk, h["step_fn"], h["m"], h["d"], address, buf, h["qpos"], h["qvel"], h["ctrl"], h["act"],
             h["warnings"], h["pstatus"], h["cb_addr"], h["cb_ours"], traj_kind, traj_prm, k, k1, n,
             spec.control_period, sc.duration, spec.steps_per_control, sc.log_every,
-            noise if noise is not None else np.zeros(9), z, limited, lo, hi, pk, t, x, u, pd, row)
+            noise, z, limited, lo, hi, pk, t, x, u, pd, row)
         tk = k_end * spec.control_period if k_end < n else sc.duration
         if code == nl.EXPLODED:
-            xk = x[row - 1]
-            status = "diverged"
-            message = (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
-                       f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
+            status, message = "diverged", _exploded_message(bad, tk, x[row - 1])
         elif code == nl.NONFINITE_INPUT:
             status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
         elif code == nl.STEP_FAULT:
@@ -418,9 +415,7 @@ def _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks, 
         if bad:
             t[row], x[row], pd[row] = tk, xk, traj.sample(tk, sample)[0]
             row += 1
-            status = "diverged"
-            message = (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
-                       f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
+            status, message = "diverged", _exploded_message(bad, tk, xk)
             break
         try:
             traj.sample(tk, sample)
@@ -484,6 +479,12 @@ _EXPLODED = {1: f"|p| beyond {EXPLODED_POSITION_M:g} m", 2: "the quaternion is n
              3: f"|v| beyond {EXPLODED_SPEED_MPS:g} m/s", 4: f"|ω| beyond {EXPLODED_RATE_RADPS:g} rad/s"}
 _EXPLODED_KEY = {1: "p", 2: "q", 3: "v", 4: "ω"}
 _EXPLODED_SLICE = {1: slice(0, 3), 2: slice(3, 7), 3: slice(7, 10), 4: slice(10, 13)}
+
+
+def _exploded_message(bad: int, tk: float, xk: np.ndarray) -> str:
+    """What a run that stops on :func:`~uuv_mujoco.plant.frames.exploded`'s code ``bad`` says."""
+    return (f"the state exploded at t = {tk:.6g} s: {_EXPLODED[bad]} "
+            f"(max |{_EXPLODED_KEY[bad]}| = {np.abs(xk[_EXPLODED_SLICE[bad]]).max():.3g})")
 
 
 class Peaks:
