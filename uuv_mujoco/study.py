@@ -684,22 +684,26 @@ def run_study(study: Study, out: Path, workers: int | None = None, dask_address:
 WINDOW_PER_WORKER = 2
 
 
+def _windowed(submit, todo, window: int, keep) -> None:
+    """``submit(i)`` for the rows in ``todo`` with at most ``window`` futures in flight, keeping
+    each row as it finishes; an error (from a row or from ``keep``) leaves the loop at once."""
+    indices = iter(todo)
+    pending = {submit(i) for i in itertools.islice(indices, window)}
+    while pending:
+        ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+        for fut in ready:
+            pending.discard(fut)
+            keep(fut.result())
+        pending.update(submit(i) for i in itertools.islice(indices, window - len(pending)))
+
+
 def _run_pool(study, todo, n_workers, keep):
     """Local processes, at most ``WINDOW_PER_WORKER * n_workers`` runs in flight; on any error
     (a row that cannot be written, Ctrl-C) nothing more starts and the workers are stopped."""
     pool = ProcessPoolExecutor(max_workers=n_workers, initializer=_watch_parent)
-    window = WINDOW_PER_WORKER * n_workers
-    indices = iter(todo)
-    pending = set()
     finished_cleanly = False
     try:
-        pending.update(pool.submit(run_row, study, i) for i in itertools.islice(indices, window))
-        while pending:
-            ready, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in ready:
-                pending.discard(fut)
-                keep(fut.result())
-            pending.update(pool.submit(run_row, study, i) for i in itertools.islice(indices, window - len(pending)))
+        _windowed(lambda i: pool.submit(run_row, study, i), todo, WINDOW_PER_WORKER * n_workers, keep)
         finished_cleanly = True
     finally:
         if finished_cleanly:
@@ -727,18 +731,8 @@ def _run_threads(study, todo, n_workers, keep):
     and the runs in flight stop at their next progress check (about every 1 % of a run)."""
     stop = threading.Event()
     pool = ThreadPoolExecutor(max_workers=n_workers, thread_name_prefix="uuv-mujoco study")
-    window = WINDOW_PER_WORKER * n_workers
-    indices = iter(todo)
-    pending = set()
     try:
-        pending.update(pool.submit(_threaded_row, study, i, stop) for i in itertools.islice(indices, window))
-        while pending:
-            ready, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in ready:
-                pending.discard(fut)
-                keep(fut.result())
-            pending.update(pool.submit(_threaded_row, study, i, stop)
-                           for i in itertools.islice(indices, window - len(pending)))
+        _windowed(lambda i: pool.submit(_threaded_row, study, i, stop), todo, WINDOW_PER_WORKER * n_workers, keep)
     finally:
         stop.set()
         pool.shutdown(wait=True, cancel_futures=True)
