@@ -20,19 +20,24 @@ Target (issue "The closed loop at the speed of the physics"): one discrete-time 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 import types
+from pathlib import Path
 
-import mujoco
 import numba
 import numpy as np
 
-from uuv_mujoco.closed_loop import run
-from uuv_mujoco.paper import controller as ref_module
-from uuv_mujoco.paper import fast
-from uuv_mujoco.plant.model_file import compile_scene, load_vehicle
-from uuv_mujoco.plant.mujoco_plant import MujocoPlant
-from uuv_mujoco.scenario import load_scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from baseline import BareStep  # noqa: E402
+
+from uuv_mujoco.closed_loop import run  # noqa: E402
+from uuv_mujoco.paper import controller as ref_module  # noqa: E402
+from uuv_mujoco.paper import fast  # noqa: E402
+from uuv_mujoco.plant.model_file import load_vehicle  # noqa: E402
+from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
+from uuv_mujoco.scenario import load_scenario  # noqa: E402
 
 TARGET_RATIO = 0.25
 
@@ -111,17 +116,8 @@ def measure(evals: int = 20000, rounds: int = 7) -> dict:
     `default`, all measured now."""
     n = evals
     sc = load_scenario("default")
-    model = compile_scene(sc.vehicle)
-    data = mujoco.MjData(model)
-    assert mujoco.get_mjcb_passive() is None
-
-    def bare():
-        mujoco.mj_resetData(model, data)
-        data.qvel[:] = [0.3, -0.1, 0.2, 0.1, 0.2, -0.3]
-        t = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(model, data)
-        return (time.perf_counter() - t) / n
+    bare = BareStep(sc, n)
+    model = bare.model
 
     veh = load_vehicle(sc.vehicle)
     rng = np.random.default_rng(0)
