@@ -184,12 +184,18 @@ def test_a_disk_that_fills_at_finish_leaves_a_partial_file_that_reads_back(disk)
     assert len(back["blueprint"]) == 7 and back["series"]
 
 
-def test_a_recording_whose_file_is_dev_full_fails_within_seconds_naming_the_file(tmp_path):
-    """No mount needed: the partial name is a link to /dev/full, where every write fails with ENOSPC."""
+def test_a_recording_whose_file_is_dev_full_fails_within_seconds_naming_the_file(tmp_path, monkeypatch):
+    """No mount needed: the partial name is opened as /dev/full, where every write fails with ENOSPC
+    (not through a link at that name: the recorder refuses to write through one)."""
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full here")
+    from uuv_mujoco_viz import recording
+
     path = tmp_path / "run.rrd"
-    partial_path(path).symlink_to("/dev/full")
+    partial_path(path).touch()
+    real_open = recording.open_output
+    monkeypatch.setattr(recording, "open_output", lambda p, mode, *a: real_open(
+        "/dev/full" if p == partial_path(path) else p, mode, *a))
     out = _record(path, DEFAULT.replace(duration=5.0))
     _check_failed_on_enospc(out, path)
 

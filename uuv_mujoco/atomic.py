@@ -2,7 +2,9 @@
 
 A crash or an exception never leaves a truncated file under the final name: the temporary
 file is written to disk (``fsync``) before the rename, and removed on failure, a full disk's
-included (whatever stood under the final name before stays as it was). An OS error that names
+included (whatever stood under the final name before stays as it was). The temporary file is
+created with ``O_EXCL`` (``tempfile.mkstemp``: never through a link), and a link at the final
+name is replaced by the rename, its target untouched. An OS error that names
 no file (a full disk's, raised by ``write``) is raised again naming the final one. The result
 gets the usual permissions (0666 less the umask).
 """

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
-from .outputs import RUN_OUTPUTS, claim, default_folder, dumps
+from .outputs import COMPARE_OUTPUTS, RUN_OUTPUTS, STUDY_OUTPUTS, claim, default_folder, dumps, refuse_links
 from .plant.model_file import DEFAULT_VEHICLE, VEHICLES
 
 __all__ = ["main"]
@@ -21,6 +21,10 @@ __all__ = ["main"]
 def _cmd_compare(args) -> int:
     from .compare import compare
 
+    out = None
+    if args.out:  # refused before anything is computed: a folder that cannot take the outputs
+        out = _out_dir(Path(args.out))
+        refuse_links(out, COMPARE_OUTPUTS)
     res = compare(
         args.vehicle,
         variant=args.variant,
@@ -30,10 +34,9 @@ def _cmd_compare(args) -> int:
         integrator=args.integrator,
     )
     written = []
-    if args.out:
+    if out is not None:
         from uuv_mujoco_viz.figures import comparison
 
-        out = _out_dir(Path(args.out))
         title = (f"MuJoCo plant ({res.variant}, {res.integrator} {res.timestep_s * 1e3:g} ms) - analytic model, "
                  f"{res.vehicle}")
         written.append(comparison(res.t, res.plant_x, res.model_x, title, out / "comparison.png"))
@@ -344,9 +347,15 @@ def _cmd_study(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers}: must be a positive number of workers (default: all "
                          f"{available_cores()} cores)")
+    if args.dask is not None:  # the optional extra: said before anything is opened or computed
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError as exc:
+            raise ValueError(f"--dask {args.dask}: Dask is not installed here ({_one_line(exc)}): "
+                             "pip install 'uuv-mujoco[study]'") from None
     st = load_study(args.file, runs=args.runs)
     folder = Path(args.out) if args.out else default_folder("out", f"study-{st.name}")
-    with claim(folder) as out:  # one study per folder at a time; its rows are kept for resuming
+    with claim(folder, outputs=STUDY_OUTPUTS) as out:  # one study per folder at a time; its rows are kept
         return _study_into(out, args, st, run_study, study_figures, collections)
 
 
@@ -374,9 +383,12 @@ def _study_into(out, args, st, run_study, study_figures, collections) -> int:
     print("  " + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
     if done:
         e = sorted(r["final_position_error_m"] for r in done)
-        verdict = (f"assumptions held in {sum(r['assumptions_hold'] for r in done)}, bound in "
-                   f"{sum(r['bound_holds'] for r in done)}" if st.base.paper_law
-                   else f"Theorem 1 not applicable ({st.base.law_name()} is not the paper's law)")
+        # the rows say which law ran (a paper-law base under `controllers = ["nominal"]` runs nominal):
+        # Theorem 1's verdicts are null in a row of another law
+        verdict = (f"assumptions held in {sum(bool(r['assumptions_hold']) for r in done)}, bound in "
+                   f"{sum(bool(r['bound_holds']) for r in done)}"
+                   if all(r["assumptions_hold"] is not None for r in done)
+                   else f"Theorem 1 not applicable ({done[0]['controller']} is not the paper's law)")
         print(f"  final ‖e_p‖ of completed runs: median {e[len(e) // 2]:.3g} m, max {e[-1]:.3g} m; {verdict}")
     for f in [out / "study.parquet", out / "study.csv", *figs]:
         print(f"  wrote {f}")

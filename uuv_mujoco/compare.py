@@ -19,8 +19,13 @@ from .paper.kinematics import orientation_error_angle, quat_from_rotvec
 from .paper.vehicle import VehicleParams
 from .plant.model_file import DEFAULT_VEHICLE
 from .plant.mujoco_plant import MujocoPlant
+from .scenario import ScenarioError, check_memory, control_updates
 
-__all__ = ["RichInput", "ComparisonResult", "compare", "default_initial_state"]
+__all__ = ["RichInput", "ComparisonResult", "compare", "default_initial_state", "STEP_BYTES"]
+
+#: Bytes a step of the comparison holds until it returns: t, both states (13 each), u1, u2 (3),
+#: the four differences, and numpy's temporaries over them; 35 doubles, rounded up
+STEP_BYTES = 512
 
 
 @dataclass(frozen=True)
@@ -102,17 +107,26 @@ def compare(
     integrator: str | None = None,
     state0: State | None = None,
 ) -> ComparisonResult:
-    """Run the MuJoCo plant and the analytic model side by side and report their differences."""
-    if not (np.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    """Run the MuJoCo plant and the analytic model side by side and report their differences.
+
+    ``duration`` passes the checks of a run's (:func:`~uuv_mujoco.scenario.control_updates`: a
+    positive whole number of timesteps, at most :data:`~uuv_mujoco.scenario.MAX_STEPS` of them)
+    and its :data:`STEP_BYTES` per step must fit in half the machine's memory, or a
+    :class:`~uuv_mujoco.scenario.ScenarioError` says why, before anything is stepped."""
+    try:
+        duration = float(duration)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"compare: duration = {duration!r}: must be a positive number of seconds") from None
     start = _time.perf_counter()
     with MujocoPlant(vehicle, variant=variant, current=current, timestep=timestep, integrator=integrator) as plant:
+        n = control_updates("compare", duration, plant.timestep, 1, plant.timestep, period="timestep")
+        check_memory("compare", n + 1, STEP_BYTES, f"steps (duration {duration:g} s every {plant.timestep:g} s)",
+                     "shorten --duration or lengthen --timestep")
         model = AnalyticModel(plant.vehicle, timestep=plant.timestep)
         state0 = state0 or default_initial_state()
         plant.set_state(state0)
         model.set_state(state0)
         u = RichInput.for_vehicle(plant.vehicle)
-        n = int(round(duration / plant.timestep))
         t = np.arange(n + 1) * plant.timestep
         xp = np.empty((n + 1, 13))
         xm = np.empty((n + 1, 13))

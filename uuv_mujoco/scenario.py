@@ -155,39 +155,19 @@ class Scenario:
         on ``plant``, or would take more steps or memory than a run can have (:data:`MAX_STEPS`,
         half the machine's memory at :data:`ROW_BYTES` per logged row)."""
         src, d, p = self.source, self.duration, self.plant
-        if not (math.isfinite(d) and d > 0.0):
-            raise ScenarioError(f"{src}: duration = {d!r}: must be a positive number of seconds")
+        if not (self.log_period > 0.0 and self.log_period / p.control_period <= MAX_STEPS):
+            raise ScenarioError(f"{src}: log_period = {self.log_period!r}: must be a positive multiple of the control "
+                                f"period, at most {MAX_STEPS:.0e} of them")
         if plant == "mujoco":
-            cp = p.control_period
-            if cp > d:
-                raise ScenarioError(f"{src}: the control period {cp:g} s is longer than the duration {d:g} s: not "
-                                    "one control update would run")
-            ratio = d / cp
-            if not math.isfinite(ratio) or ratio * p.steps_per_control > MAX_STEPS:
-                raise ScenarioError(
-                    f"{src}: duration {d:g} s at a timestep of {p.timestep:g} s is {ratio * p.steps_per_control:.3g} "
-                    f"MuJoCo steps; a run may take at most {MAX_STEPS:.0e} (about an hour here)")
-            n = _whole(ratio)
-            if n is None:
-                raise ScenarioError(
-                    f"{src}: duration = {d:g} s is not a whole number of control periods ({cp:g} s): it would "
-                    f"simulate {round(d / cp) * cp:g} s; choose a duration that is a multiple of control_period")
-            steps = n * p.steps_per_control
-            if steps > MAX_STEPS:
-                raise ScenarioError(
-                    f"{src}: duration {d:g} s at a timestep of {p.timestep:g} s is {steps:.3g} MuJoCo steps; a run may "
-                    f"take at most {MAX_STEPS:.0e} (about an hour here)")
+            n = control_updates(src, d, p.control_period, p.steps_per_control, p.timestep)
             rows = n // self.log_every + 2
         else:
+            if not (math.isfinite(d) and d > 0.0):
+                raise ScenarioError(f"{src}: duration = {d!r}: must be a positive number of seconds")
             per = d / self.log_period
             rows = max(1, round(per)) + 1 if math.isfinite(per) else math.inf
-        need = rows * ROW_BYTES
-        have = 0.5 * _memory_bytes()
-        if need > have:
-            raise ScenarioError(
-                f"{src}: {rows:.3g} logged rows (duration {d:g} s every {self.log_period:g} s) need about "
-                f"{need / 2**30:.3g} GiB, more than half this machine's memory ({have / 2**30:.3g} GiB): "
-                "raise [metrics] log_period or shorten the run")
+        check_memory(src, rows, ROW_BYTES, f"logged rows (duration {d:g} s every {self.log_period:g} s)",
+                     "raise [metrics] log_period or shorten the run")
 
     @property
     def paper_law(self) -> bool:
@@ -287,6 +267,46 @@ def _memory_bytes() -> float:
         return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     except (AttributeError, ValueError, OSError):
         return 8.0 * 2**30
+
+
+def control_updates(src: str, d: float, cp: float, steps_per_control: int, timestep: float,
+                    period: str = "control period") -> int:
+    """The number of control updates, each of ``steps_per_control`` MuJoCo steps of ``timestep``
+    s, of a run of ``d`` s at one update every ``cp`` s; a :class:`ScenarioError` naming ``src``
+    unless ``d`` is a positive whole number of ``cp`` (to 1e-9 relative) and the run takes at
+    most :data:`MAX_STEPS` steps. ``period``: what ``cp`` is called in the messages."""
+    if not (math.isfinite(d) and d > 0.0):
+        raise ScenarioError(f"{src}: duration = {d!r}: must be a positive number of seconds")
+    if cp > d:
+        raise ScenarioError(f"{src}: the {period} {cp:g} s is longer than the duration {d:g} s: not one "
+                            f"{'control update' if period == 'control period' else 'step'} would run")
+    ratio = d / cp
+    if not math.isfinite(ratio) or ratio * steps_per_control > MAX_STEPS:
+        raise ScenarioError(
+            f"{src}: duration {d:g} s at a timestep of {timestep:g} s is {ratio * steps_per_control:.3g} "
+            f"MuJoCo steps; a run may take at most {MAX_STEPS:.0e} (about an hour here)")
+    n = _whole(ratio)
+    if n is None:
+        raise ScenarioError(
+            f"{src}: duration = {d:g} s is not a whole number of {period}s ({cp:g} s): it would "
+            f"simulate {round(d / cp) * cp:g} s; choose a duration that is a multiple of {period.replace(' ', '_')}")
+    steps = n * steps_per_control
+    if steps > MAX_STEPS:
+        raise ScenarioError(
+            f"{src}: duration {d:g} s at a timestep of {timestep:g} s is {steps:.3g} MuJoCo steps; a run may "
+            f"take at most {MAX_STEPS:.0e} (about an hour here)")
+    return n
+
+
+def check_memory(src: str, rows: float, row_bytes: float, what: str, advice: str) -> None:
+    """A :class:`ScenarioError` naming ``src`` if ``rows`` of ``row_bytes`` each (``what``
+    they are) need more than half this machine's memory; ``advice`` says what to change."""
+    need = rows * row_bytes
+    have = 0.5 * _memory_bytes()
+    if need > have:
+        raise ScenarioError(
+            f"{src}: {rows:.3g} {what} need about {need / 2**30:.3g} GiB, more than half this machine's memory "
+            f"({have / 2**30:.3g} GiB): {advice}")
 
 
 def _whole(x: float) -> int | None:
@@ -480,6 +500,10 @@ def parse_scenario(doc: dict, source: str = "<dict>") -> Scenario:
 
     log_period = t["metrics"].get("log_period", max(1, round(0.01 / plant.control_period)) * plant.control_period)
     ratio = log_period / plant.control_period
+    if not ratio <= MAX_STEPS:  # a count the compiled loop cannot hold (1e300: numba's int64 overflows)
+        raise ScenarioError(
+            f"{source}: [metrics] log_period = {log_period}: at most {MAX_STEPS:.0e} control periods "
+            f"({MAX_STEPS * plant.control_period:g} s), more than a run may take")
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ScenarioError(
             f"{source}: [metrics] log_period = {log_period}: must be a positive multiple of control_period = "

@@ -72,6 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
+from .outputs import OutputLink, open_output
 from .scenario import Scenario, ScenarioError, load_scenario, read_toml
 
 __all__ = ["Study", "load_study", "builtin_studies", "draw_scenario", "run_row", "run_study", "COLUMNS",
@@ -485,12 +486,30 @@ def run_row(study: Study, j: int, progress=None) -> dict:
     return {k: row.get(k) for k in COLUMNS}
 
 
+#: the kind of each column's value in a row (a column not named here: a number, or null)
+_ROW_KINDS = {"run": (int,), "draw": (int,), "seed": (int,), "controller": (str,), "status": (str,),
+              "limits": (str, type(None)), "bound_holds": (bool, type(None)), "assumptions_hold": (bool, type(None))}
+_KIND_NAMES = {int: "an integer", str: "a string", bool: "true or false", float: "a number", type(None): "null"}
+
+
+def _wrong_kind(column: str, value) -> str | None:
+    """None if ``value`` is of ``column``'s kind (:data:`_ROW_KINDS`), else what it should be."""
+    kinds = _ROW_KINDS.get(column, (float, type(None)))
+    if isinstance(value, bool):
+        ok = bool in kinds
+    else:
+        ok = isinstance(value, kinds) or (float in kinds and isinstance(value, int))
+    return None if ok else " or ".join(_KIND_NAMES[k] for k in kinds)
+
+
 class _RowLog:
     """``rows.jsonl``: a header line (what the rows depend on), then one JSON row a line.
 
     Opening it checks the header against the study, cuts away a torn last line (no newline, or
-    not JSON: a crash mid-write) and refuses a bad line before the last, naming the line. Each
-    row is then appended whole, unbuffered, and fsynced; a failed write is a :class:`StudyError`.
+    not JSON: a crash mid-write) and refuses a bad line before the last, naming the line and,
+    for a value of the wrong kind (a string where a number goes...), the key: all of it before
+    any row is computed. Each row is then appended whole, unbuffered, and fsynced; a failed
+    write is a :class:`StudyError`.
     """
 
     def __init__(self, path: Path, study: Study):
@@ -504,24 +523,29 @@ class _RowLog:
             try:
                 if self._open(study, parts):
                     return
+            except OutputLink as exc:
+                raise StudyError(str(exc)) from None
             except OSError as exc:
                 raise StudyError(f"{path}: cannot read or write the row log: {exc.strerror or exc}") from None
         raise StudyError(f"{path}: another process is creating this row log; run one study per --out folder")
 
     def _open(self, study: Study, parts: dict) -> bool:
+        # every open refuses a link at the log's name (outputs.open_output): a row log is never
+        # read, truncated or appended to through one
         try:
-            data = self.path.read_bytes()
+            with open_output(self.path, "rb") as f:
+                data = f.read()
         except FileNotFoundError:
             data = None
         if data is None or not data.strip():
             try:
-                f = open(self.path, "xb" if data is None else "r+b", buffering=0)
+                f = open_output(self.path, "xb" if data is None else "r+b", buffering=0)
             except FileExistsError:
                 return False
             with f:
                 f.truncate(0)
                 self._write(f, json.dumps(self.header) + "\n")
-            self._file = open(self.path, "ab", buffering=0)
+            self._file = open_output(self.path, "ab", buffering=0)
             return True
         lines = data.split(b"\n")
         tail = lines.pop()  # what follows the last newline: a torn line, or nothing
@@ -556,14 +580,18 @@ class _RowLog:
             missing = [c for c in COLUMNS if c not in obj]
             if missing:
                 raise self._bad(number, f"a row without the column {missing[0]!r}")
+            for column in COLUMNS:
+                what = _wrong_kind(column, obj[column])
+                if what is not None:
+                    raise self._bad(number, f"{column!r} = {obj[column]!r} is not {what}")
             if run < study.tasks:  # a row past this study's runs is kept in the log, not in this table
                 self.done[run] = obj
         if keep == 0:
-            with open(self.path, "r+b", buffering=0) as f:
+            with open_output(self.path, "r+b", buffering=0) as f:
                 f.truncate(0)
                 self._write(f, json.dumps(self.header) + "\n")
         elif keep < len(data) or blank is not None:
-            with open(self.path, "r+b", buffering=0) as f:
+            with open_output(self.path, "r+b", buffering=0) as f:
                 if keep < len(data):
                     f.truncate(keep)  # the torn line goes; its row runs again
                 if blank is not None:
@@ -571,7 +599,7 @@ class _RowLog:
                     f.write(b" " * blank[1])
                 f.flush()
                 os.fsync(f.fileno())
-        self._file = open(self.path, "ab", buffering=0)
+        self._file = open_output(self.path, "ab", buffering=0)
         return True
 
     def _bad(self, number: int, what: str) -> StudyError:

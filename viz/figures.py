@@ -38,6 +38,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -284,12 +285,15 @@ def _layout_3d(fig, ax) -> None:
     fig.set_layout_engine(None)
 
 
-def _each(jobs) -> list[Path]:
-    """Call ``make()`` for each of ``jobs``; a :class:`FigureError` gets the figures written before it."""
+def _each(jobs, done=None) -> list[Path]:
+    """Call ``make()`` for each of ``jobs`` (and ``done(path)`` after each, if given); a
+    :class:`FigureError` gets the figures written before it."""
     out: list[Path] = []
     try:
         for make in jobs:
             out.append(make())
+            if done is not None:
+                done(out[-1])
     except FigureError as exc:
         exc.written = list(out)
         raise
@@ -367,23 +371,33 @@ def lyapunov(res, path: Path) -> Path:
     return _save(fig, path)
 
 
-def run_figures(res, folder: Path) -> list[Path]:
-    """All figures of a run into ``folder``. A figure that cannot be written raises
-    :class:`FigureError`; its ``written`` lists the ones written before it."""
+def run_figures(res, folder: Path, done=None) -> list[Path]:
+    """All figures of a run into ``folder`` (``done(path)`` after each, if given). A figure that
+    cannot be written raises :class:`FigureError`; its ``written`` lists the ones written before it."""
     folder = Path(folder)
     jobs = [lambda: trajectory_3d(res, folder / "trajectory.png"),
             lambda: position_error(res, folder / "position_error.png"),
             lambda: inputs(res, folder / "inputs.png")]
     if res.mon:
         jobs.append(lambda: lyapunov(res, folder / "lyapunov.png"))
-    return _each(jobs)
+    return _each(jobs, done)
 
 
 # -- a run's figures drawn by another process (the command line) ---------------------------------
 #: the longest wait for the worker's answer before the figures are drawn here instead
 WORKER_TIMEOUT_S = 120.0
+#: the longest the worker may be silent while the command waits for it before the figures are
+#: drawn here instead: a stopped (SIGSTOP) or hung worker costs this, not WORKER_TIMEOUT_S. While
+#: it starts (imports matplotlib, makes the figures ahead) it says it is alive every
+#: HEARTBEAT_S; then it says so once it is ready and after each figure it writes (a figure takes
+#: 0.1-0.5 s here; 2-3 s on a loaded 2-core machine), so silence this long means it is not working
+STALL_S = 4.0
+#: how often a starting worker says it is alive
+HEARTBEAT_S = 0.25
 _WORKER_CODE = "from uuv_mujoco_viz.figures import _serve; _serve()"
 _LEN = struct.Struct("<Q")
+#: the worker's messages that say only that it is working (its answer is any other)
+_ALIVE = frozenset({"alive", "ready", "drawn"})
 
 
 def _send(stream, obj) -> None:
@@ -421,8 +435,9 @@ class FigureWorker:
     command line takes one (:func:`figure_drawer`) before its own imports, so that matplotlib's
     import and the drawing run on another core beside the simulation and the recording; after
     :meth:`result` the worker waits, warm, for the next run of the same process. Anything that
-    goes wrong with the process (it cannot start, dies, does not answer within
-    :data:`WORKER_TIMEOUT_S`) only means the figures are drawn in this process instead, by
+    goes wrong with the process (it cannot start, dies, is stopped or hung: silent for
+    :data:`STALL_S` while the command waits, or does not answer within :data:`WORKER_TIMEOUT_S`)
+    only means the figures are drawn in this process instead, by
     :meth:`result`: a figure that cannot be written raises the same :class:`FigureError`
     either way."""
 
@@ -430,6 +445,7 @@ class FigureWorker:
         self._proc = proc
         self._job = self._thread = self._answer = None
         self._healthy = True
+        self._heard = 0.0  # time.monotonic() of the worker's last message
 
     def submit(self, res, folder) -> FigureWorker:
         """Hand ``res``'s figures (into ``folder``) to the worker; :meth:`result` collects them."""
@@ -445,11 +461,17 @@ class FigureWorker:
         return self
 
     def _exchange(self, message) -> None:
+        """Send the job, then read the worker's messages (``alive``, ``ready``, ``drawn``: it is
+        working; the last, its answer) until its answer."""
         if message is None:
             return
         try:
             _send(self._proc.stdin, message)
-            self._answer = _receive(self._proc.stdout)
+            while (answer := _receive(self._proc.stdout)) is not None:
+                self._heard = time.monotonic()
+                if answer[0] not in _ALIVE:
+                    self._answer = answer
+                    return
         except (OSError, ValueError, EOFError, pickle.UnpicklingError):
             self._answer = None
 
@@ -457,7 +479,13 @@ class FigureWorker:
         """The figures' paths, as :func:`run_figures` returns them (or raises)."""
         if self._job is None:
             raise RuntimeError("FigureWorker.result() before submit()")
-        self._thread.join(WORKER_TIMEOUT_S)
+        start = time.monotonic()
+        deadline = start + WORKER_TIMEOUT_S
+        while self._thread.is_alive():  # until it answers, stalls (STALL_S of silence) or runs out of time
+            now = time.monotonic()
+            if now >= deadline or now - max(start, self._heard) >= STALL_S:
+                break
+            self._thread.join(min(0.05, deadline - now))
         answer = None if self._thread.is_alive() else self._answer
         res, folder = self._job
         self._job = None
@@ -562,6 +590,19 @@ def _serve() -> None:
     jobs = queue.SimpleQueue()
     lock = threading.Lock()
     busy = [False]
+    saying = threading.Lock()  # one message at a time on the answers' pipe
+    ready = threading.Event()
+
+    def say(message) -> None:
+        with saying:
+            _send(answers, message)
+
+    def beat() -> None:  # while it starts: alive, every HEARTBEAT_S (the command reads it once it waits)
+        try:
+            while not ready.wait(HEARTBEAT_S):
+                say(("alive",))
+        except OSError:
+            pass
 
     def read() -> None:  # a thread of its own: the end of the input is seen even while importing
         while (job := _receive(sys.stdin.buffer)) is not None:
@@ -576,6 +617,7 @@ def _serve() -> None:
 
     signal.signal(signal.SIGTERM, terminate)
     threading.Thread(target=read, daemon=True).start()
+    threading.Thread(target=beat, daemon=True).start()
     gc.set_threshold(10_000, 20, 20)  # matplotlib's import makes ~0.5 M objects: collect them less often
     code = 0
     try:
@@ -583,18 +625,20 @@ def _serve() -> None:
         _text(_new((1, 1)).canvas.get_renderer(), "lp 0.1", rcParams["font.size"])
         gc.freeze()  # the modules stay: later collections need not walk them (the figures are collected)
         _prebuild()
+        ready.set()
+        say(("ready",))
         while (job := jobs.get()) is not None:
             with lock:
                 busy[0] = True
             cwd, data, folder = job
             try:
                 os.chdir(cwd)
-                answer = ("ok", [str(p) for p in run_figures(data, folder)])
+                answer = ("ok", [str(p) for p in run_figures(data, folder, done=lambda p: say(("drawn", str(p))))])
             except FigureError as exc:
                 answer = ("figure_error", exc)
             except Exception as exc:  # the caller draws them itself, and meets it there
                 answer = ("error", f"{type(exc).__name__}: {exc}")
-            _send(answers, answer)
+            say(answer)
             with lock:
                 busy[0] = False
     except (KeyboardInterrupt, SystemExit, OSError):

@@ -87,6 +87,7 @@ from queue import Empty, SimpleQueue
 import numpy as np
 
 import uuv_mujoco
+from uuv_mujoco.outputs import OutputLink, is_link, open_output
 from uuv_mujoco.results import SERIES as _SERIES
 
 __all__ = ["RunRecorder", "RecordingError", "RecordingWriteError", "read_recording", "recording_table", "partial_path",
@@ -135,6 +136,9 @@ def _check_writable(path: Path) -> None:
         raise RecordingError(f"cannot write the recording {path}: the folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise RecordingError(f"cannot write the recording {path}: the folder {folder} is not writable")
+    for name in (path, partial_path(path)):  # never written through a link (the rename replaces one at path)
+        if is_link(name):
+            raise RecordingError(str(OutputLink(name)))
 
 
 def _write_error(filename: Path, exc: OSError) -> RecordingWriteError:
@@ -281,7 +285,7 @@ class _Thread:
 
     def _open(self, header: dict) -> None:
         rr = _rerun()
-        self._file = open(self.partial, "wb")  # noqa: SIM115 - closed by finish or abort
+        self._file = open_output(self.partial, "wb")  # never through a link; closed by finish or abort
         # rerun's recording properties (the start time) are sent once both sinks are there: sent
         # at once, they would reach only the first
         rec = rr.RecordingStream(APP_ID, send_properties=False)
@@ -555,9 +559,17 @@ def read_recording(path: str | Path) -> dict:
     False for a file without rerun's footer (its run was killed before the recording was
     closed); such a file is read up to its last whole message (a write cut short by the kill,
     or by a full disk, leaves part of one at the end, which rerun's reader refuses).
+
+    A file that cannot be read (not a recording, damaged) raises :class:`RecordingError`, one
+    line naming ``path`` (never the temporary copy read in its place).
     """
-    with _whole_messages(Path(path)) as readable:
-        return _read(readable)
+    path = Path(path)
+    with _whole_messages(path) as readable:  # (its own errors, a missing file's, name path)
+        try:
+            return _read(readable)
+        except Exception as exc:  # rerun's or pyarrow's words, about the file it read
+            words = " ".join(str(exc).split()).replace(str(readable), str(path)) or type(exc).__name__
+            raise RecordingError(f"{path}: cannot read this recording: {words}") from None
 
 
 @contextlib.contextmanager
