@@ -1,9 +1,13 @@
 """The command line's figure worker (uuv_mujoco_viz.figures.FigureWorker): the same files as
 drawn in this process, the same FigureError, and drawn here whenever the worker fails."""
 
+import contextlib
 import errno
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -76,3 +80,33 @@ def test_a_worker_that_died_or_does_not_answer_means_the_figures_are_drawn_here(
     proc = slow._proc
     slow.close()
     assert proc.wait(timeout=10) != 0
+
+
+#: what drawing the figures here may take after the stall is seen, on a loaded 2-core machine
+#: (0.5-1.5 s measured with matplotlib imported; its first import here adds 1-3 s)
+DRAW_HERE_S = 10.0
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGSTOP"), reason="SIGSTOP is POSIX")
+@pytest.mark.parametrize("when", ["warm", "starting"])
+def test_a_stopped_worker_costs_seconds_not_the_timeout(short_run, tmp_path, when):
+    """SIGSTOP: the worker is alive (poll() is None) but silent; the figures are drawn here after
+    STALL_S, not after WORKER_TIMEOUT_S, and the stopped worker is killed, not kept."""
+    worker = _worker()
+    if when == "warm":  # it has answered once: stopped while it waits for the next run
+        (tmp_path / "first").mkdir()
+        worker.submit(short_run, tmp_path / "first").result()
+    pid = worker._proc.pid
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        t0 = time.monotonic()
+        paths = worker.submit(short_run, tmp_path).result()
+        elapsed = time.monotonic() - t0
+        assert paths == [tmp_path / n for n in NAMES] and all(p.stat().st_size > 0 for p in paths)
+        assert figures.STALL_S <= elapsed < figures.STALL_S + DRAW_HERE_S < figures.WORKER_TIMEOUT_S, elapsed
+        proc = worker._proc
+        worker.close()
+        assert proc.wait(timeout=10) != 0  # killed
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGCONT)  # a worker the test left stopped by failing

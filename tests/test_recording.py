@@ -414,3 +414,20 @@ def test_a_relative_recording_path_is_the_callers_when_the_recorder_is_made(tmp_
     written = rec.finish(run(sc, sink=rec))
     assert (tmp_path / "here" / "run.rrd").is_file() and Path(written) == tmp_path / "here" / "run.rrd"
     assert list((tmp_path / "elsewhere").iterdir()) == []
+
+
+@pytest.mark.parametrize("content", [
+    b"not a recording at all, just some text that is long enough\n" * 4,  # read through a temporary copy
+    b"RRF2" + b"\0" * 8 + b"\x01\0\0\0\0\0\0\0" + b"\x40\0\0\0\0\0\0\0" + b"\xff" * 64,  # one garbage message
+])
+def test_a_file_that_is_not_a_recording_is_one_error_naming_the_users_file(tmp_path, content):
+    import tempfile
+
+    path = tmp_path / "mine.rrd"
+    path.write_bytes(content)
+    with pytest.raises(RecordingError) as caught:
+        read_recording(path)
+    msg = str(caught.value)
+    assert msg.startswith(f"{path}: cannot read this recording") and "\n" not in msg, msg
+    assert tempfile.gettempdir() + os.sep + "mine." not in msg, msg  # not the copy read in its place
+    assert path.read_bytes() == content
