@@ -158,6 +158,32 @@ def _rerun():
     return _RERUN
 
 
+#: the one blueprint stream of the process (rerun 0.41 keeps about 0.4 MB of every stream made,
+#: and ``set_sinks(default_blueprint=...)`` makes one per call: 150 recordings kept 60 MB of them)
+_BLUEPRINT_STREAM = None
+_BLUEPRINT_LOCK = threading.Lock()
+
+
+def _blueprint_storage(desired_path: np.ndarray):
+    """The encoded :func:`blueprint` for ``desired_path``, for one recording's sinks: what
+    ``set_sinks(default_blueprint=...)`` sends (rerun's ``create_in_memory_blueprint``), logged
+    into the process's one blueprint stream instead of a new one (see :data:`_BLUEPRINT_STREAM`)."""
+    global _BLUEPRINT_STREAM
+    rr = _rerun()
+    from rerun import bindings
+
+    with _BLUEPRINT_LOCK:  # one recording's blueprint at a time into the shared stream
+        if _BLUEPRINT_STREAM is None:
+            _BLUEPRINT_STREAM = rr.RecordingStream._from_native(bindings.new_blueprint(
+                application_id=APP_ID, make_default=False, make_thread_default=False, default_enabled=True))
+        stream = _BLUEPRINT_STREAM
+        memory = stream.memory_recording()  # a fresh sink: it gets this blueprint only
+        stream.set_time("blueprint", sequence=0)  # (per thread in rerun: set for this one)
+        blueprint(desired_path).to_blueprint()._log_to_stream(stream)
+        stream.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        return memory.storage
+
+
 def blueprint(desired_path: np.ndarray | None = None):
     """The stored layout: the 3-D view (its camera framing ``desired_path``) beside the series."""
     import rerun.blueprint as rrb
@@ -292,7 +318,10 @@ class _Thread:
         self._rec = rec
         self._inc, self._full = rec.binary_stream(), rec.binary_stream()
         desired = np.asarray(header["desired"], float)
-        rec.set_sinks(self._inc, self._full, default_blueprint=blueprint(desired))
+        from rerun import bindings
+
+        bindings.set_sinks([self._inc, self._full], default_blueprint=_blueprint_storage(desired),
+                           recording=rec.to_native())
         rec.send_recording_start_time_nanos(header["start_ns"])
         rec.send_recording_name(header["name"])
         rec.send_property("run", rr.AnyValues(**header["properties"]))
