@@ -155,15 +155,20 @@ class Scenario:
         on ``plant``, or would take more steps or memory than a run can have (:data:`MAX_STEPS`,
         half the machine's memory at :data:`ROW_BYTES` per logged row)."""
         src, d, p = self.source, self.duration, self.plant
-        if not (self.log_period > 0.0 and self.log_period / p.control_period <= MAX_STEPS):
-            raise ScenarioError(f"{src}: log_period = {self.log_period!r}: must be a positive multiple of the control "
-                                f"period, at most {MAX_STEPS:.0e} of them")
+
+        def check_log_period():  # a count the compiled loop can hold (1e300 s: numba's int64 overflows)
+            if not (self.log_period > 0.0 and self.log_period / p.control_period <= MAX_STEPS):
+                raise ScenarioError(f"{src}: log_period = {self.log_period!r}: must be a positive multiple of the "
+                                    f"control period, at most {MAX_STEPS:.0e} of them")
+
         if plant == "mujoco":
             n = control_updates(src, d, p.control_period, p.steps_per_control, p.timestep)
+            check_log_period()
             rows = n // self.log_every + 2
         else:
             if not (math.isfinite(d) and d > 0.0):
                 raise ScenarioError(f"{src}: duration = {d!r}: must be a positive number of seconds")
+            check_log_period()
             per = d / self.log_period
             rows = max(1, round(per)) + 1 if math.isfinite(per) else math.inf
         check_memory(src, rows, ROW_BYTES, f"logged rows (duration {d:g} s every {self.log_period:g} s)",
@@ -500,7 +505,7 @@ def parse_scenario(doc: dict, source: str = "<dict>") -> Scenario:
 
     log_period = t["metrics"].get("log_period", max(1, round(0.01 / plant.control_period)) * plant.control_period)
     ratio = log_period / plant.control_period
-    if not ratio <= MAX_STEPS:  # a count the compiled loop cannot hold (1e300: numba's int64 overflows)
+    if log_period > top["duration"] and not ratio <= MAX_STEPS:  # (1e300: numba's int64 would overflow)
         raise ScenarioError(
             f"{source}: [metrics] log_period = {log_period}: at most {MAX_STEPS:.0e} control periods "
             f"({MAX_STEPS * plant.control_period:g} s), more than a run may take")
