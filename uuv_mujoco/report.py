@@ -35,6 +35,7 @@ import json
 import shutil
 import subprocess
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -66,7 +67,11 @@ class Section:
 
 # -- formatting ---------------------------------------------------------------------------------
 def _g(x, unit: str = "", spec: str = ".3g") -> str:
-    return "—" if x is None else f"{x:{spec}}" + (f" {unit}" if unit else "")
+    """``x`` to ``spec`` with its unit; exponents short (7.5e3, 2e-8) and a true minus sign."""
+    if x is None:
+        return "—"
+    text = f"{x:{spec}}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-").replace("-", "−")
+    return text + (f" {unit}" if unit else "")
 
 
 def _median(values, unit: str = "", spec: str = ".3g") -> str:
@@ -99,7 +104,7 @@ def _rate(k: int, n: int) -> str:
 #: the comparisons of the plant against the analytic model: (vehicle, variant, current m/s)
 COMPARISONS = (("bluerov2_heavy", "exact", (0.0, 0.0, 0.0)), ("remus100", "exact", (0.0, 0.0, 0.0)),
                ("bluerov2_heavy", "fluid", (0.2, 0.0, 0.0)))
-COMPARE_DURATION_S = 30.0
+COMPARE_DURATION_S = 10.0  # s: 30 s took 32 s of wall time per case here (scipy's DOP853 at rtol 1e-11), 10 s about 6
 
 
 def _compare(folder: Path) -> list[int]:
@@ -128,9 +133,9 @@ def _compare(folder: Path) -> list[int]:
         f"{COMPARE_DURATION_S:g} s, {first.integrator} at {first.timestep_s * 1e3:g} ms; the analytic model "
         "is DOP853 at rtol 1e-11. Largest differences:", "",
         _table(["vehicle", "variant", "position", "orientation", "v", "ω"], rows), "",
-        f"The exact variant stays within {worst_exact:.2g} m of the analytic model on every vehicle: that is "
+        f"The exact variant stays within {_g(worst_exact, 'm', '.2g')} of the analytic model on every vehicle: that is "
         f"MuJoCo's {first.integrator} truncation error, the plant imposes model (5) exactly. "
-        + (f"The fluid variant with a current is {max(r.max_position_error_m for r in fluid):.2g} m off after "
+        + (f"The fluid variant with a current is {_g(max(r.max_position_error_m for r in fluid), 'm', '.2g')} off after "
            f"{COMPARE_DURATION_S:g} s: the hydrodynamics the paper's model leaves out." if fluid else ""), "",
         "![the exact variant's differences over time](compare/comparison.png)",
     ]
@@ -171,11 +176,11 @@ def _default(folder: Path) -> list[int]:
         f"`default`: the {s['vehicle']} on the MuJoCo plant ({s['integrator']} at {s['timestep_s'] * 1e3:g} ms), "
         f"the paper's law in its discrete-time form, {sc.duration:g} s.", "",
         _table(["", "`default`, MuJoCo"], _summary_rows(s)), "",
-        f"The run ends {final:.3g} m off; the law's rest offset δ1/α is {g.delta1:g}/{g.alpha:g} = {offset:.3g} m, "
-        + ("which it equals to three figures. " if f"{final:.3g}" == f"{offset:.3g}" else "from which it differs. ")
-        + f"Its largest error, {s['max_position_error_m']:.3g} m, is "
+        f"The run ends {_g(final, 'm')} off, within {_g(100 * abs(final - offset) / offset, '%', '.2g')} of the "
+        f"law's rest offset δ1/α = {g.delta1:g}/{g.alpha:g} = {_g(offset, 'm')}. "
+        + f"Its largest error, {_g(s['max_position_error_m'], 'm')}, is "
         + ("below" if s["max_position_error_m"] <= s["ultimate_position_bound_m"] else "above")
-        + f" Theorem 1's ultimate bound {s['ultimate_position_bound_m']:.3g} m; the assumptions "
+        + f" Theorem 1's ultimate bound {_g(s['ultimate_position_bound_m'], 'm')}; the assumptions "
         + ("hold" if s["assumptions_hold"] else "do not hold") + " and V(t) "
         + ("stays under" if s["bound_holds"] else "exceeds") + " the bound of (42) along the run.", "",
         "| trajectory (Fig. 1) | position error (Fig. 2) | inputs (Fig. 3) | V(t) and its bound |", "|---|---|---|---|",
@@ -188,6 +193,7 @@ def _default(folder: Path) -> list[int]:
 
 def _paper(folder: Path) -> list[int]:
     from .closed_loop import run
+    from .plant.model_file import vehicle_limits
     from .scenario import load_scenario
 
     sc = load_scenario("paper")
@@ -195,6 +201,8 @@ def _paper(folder: Path) -> list[int]:
     s = res.summary()
     u2 = s["start_u2_Nm"]
     w = s["start_demanded_w_radps"]
+    lim_u1 = max(abs(x) for x in (vehicle_limits(sc.vehicle)[0][0], vehicle_limits(sc.vehicle)[1][0]))
+    ratio = abs(s["start_u1_N"]) / lim_u1
     rows = [["status", s["status"]], ["stopped at", _g(s["sim_time_s"], "s")], ["why", s["message"] or "—"],
             ["u1 asked at t = 0", _g(s["start_u1_N"], "N")],
             ["largest \\|u2\\| entry asked at t = 0", _g(None if u2 is None else float(np.max(np.abs(u2))), "N m")],
@@ -203,14 +211,18 @@ def _paper(folder: Path) -> list[int]:
         f"`paper`: Section V as printed, filed at {sc.plant.timestep * 1e3:g} ms on the MuJoCo plant.", "",
         _table(["", "`paper`, as filed"], rows), "",
         ("It does not complete: " if s["status"] != "completed" else "It completes; ")
-        + f"the law asks at once for {_g(s['start_u1_N'], 'N')} of thrust, beyond any vehicle's, and the sampled loop "
-        + ("diverges" if s["status"] != "completed" else "survives") + f" by t = {s['sim_time_s']:.3g} s. "
-        "`uuv-mujoco run paper --timestep 1e-5` runs it at 10 µs (several minutes of wall time; not a section).",
+        + f"at t = 0 the law asks for {_g(s['start_u1_N'], 'N')} of thrust, {_g(ratio, spec='.2g')} times the "
+        f"{s['vehicle']}'s largest ({_g(lim_u1, 'N')}, its model file), and the sampled loop "
+        + ("diverges" if s["status"] != "completed" else "survives") + f" by t = {_g(s['sim_time_s'], 's')}. "
+        f"`uuv-mujoco run paper --timestep 1e-5` runs it at 10 µs ({_g(sc.duration / FINE_STEP_S)} MuJoCo steps; "
+        "not a section).",
     ]
     _page(folder, "paper", "The paper's scenario as filed", SECTIONS_COMMANDS["paper"], body)
     return []
 
 
+#: the step at which ``paper`` completes (named on its page, not run by it)
+FINE_STEP_S = 1e-5
 #: the limits runs: (label, vehicle or None for the scenario's, limits or "vehicle")
 TIGHT = ((-20.0, -1.0, -1.0, -1.0), (60.0, 1.0, 1.0, 1.0))
 LOOSE = ((-100.0, -5.0, -5.0, -5.0), (100.0, 5.0, 5.0, 5.0))
@@ -356,7 +368,7 @@ def _study_page(folder: Path, name: str, title: str, work: Path | None) -> list[
 
 
 SECTIONS_COMMANDS = {
-    "compare": "uuv-mujoco compare --vehicle V --variant exact|fluid --duration 30",
+    "compare": "uuv-mujoco compare --vehicle V --variant exact|fluid --duration 10",
     "default": "uuv-mujoco run default",
     "paper": "uuv-mujoco run paper",
     "limits": "uuv-mujoco run default with [limits] (tight, loose) and on remus100 with vehicle = true",
@@ -394,7 +406,7 @@ def _commit() -> str | None:
                               capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
-    return proc.stdout.strip() or None if proc.returncode == 0 else None
+    return (proc.stdout.strip() or None) if proc.returncode == 0 else None
 
 
 def _files(folder: Path, name: str) -> list[Path]:
@@ -429,7 +441,9 @@ def generate(names=None, out: Path = DEFAULT_OUT, work: Path | None = None, log=
             old.unlink(missing_ok=True)
         shutil.rmtree(out / name, ignore_errors=True)
         log(f"report: {name} ({'fast' if s.fast else 'slow'}): {s.command}")
+        t0 = time.perf_counter()
         seeds = s.build(out)
+        log(f"report: {name}: {time.perf_counter() - t0:.1f} s")
         manifest["sections"][name] = {
             "command": s.command, "speed": "fast" if s.fast else "slow", "version": __version__, "commit": _commit(),
             "seeds": seeds, "matplotlib": matplotlib.__version__,

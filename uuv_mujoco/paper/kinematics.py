@@ -20,7 +20,7 @@ References
 Baviskar, Feemster, Dawson, Xian, "Tracking Control of an Underactuated Unmanned
 Underwater Vehicle", eqs. (1)-(4), (6). The sign of the S(qv) term of (2) is printed as
 "-"; only "+" agrees with (1) and property I of (6), Ṙ = R S(ω) (see
-``shared/paper/NOTES.md`` and ``tests/test_kinematics.py``).
+docs/paper.md, "The paper's printed inconsistencies", and ``tests/test_kinematics.py``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,166 @@
+"""The documentation site: it builds strictly, its code runs, and its results are what the code gives.
+
+- ``mkdocs build --strict`` (mkdocs.yml, docs/) succeeds: no broken link, no missing page, the
+  API reference resolves from the docstrings;
+- every ```python block of docs/*.md runs, page by page in a fresh interpreter outside the
+  repository (README.md's block is run by tests/test_readme.py, which also checks what it prints);
+  a block preceded by ``<!-- not-run -->`` is shown only;
+- the results pages (docs/results/) regenerate to the same bytes: the fast sections here, the
+  slow ones under ``-m slow`` (``uuv-mujoco report --check``);
+- nothing cites the notes this repository was built from, which no user has.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+RESULTS = DOCS / "results"
+#: the marker that keeps a ```python block out of the run (shell-only or illustrative snippets)
+NOT_RUN = "<!-- not-run -->"
+#: a strict build of the site took 4-9 s on the shared 2-core machine (measured 2026-12); the
+#: brief's budget for it is 20 s, doubled for a loaded CI machine
+BUILD_BUDGET_S = 40.0
+
+
+def python_blocks(text: str) -> list[str]:
+    """The ```python blocks of a Markdown text, in order, without those marked ``NOT_RUN``."""
+    out = []
+    for m in re.finditer(r"^```python\n(.*?)^```", text, re.S | re.M):
+        before = text[: m.start()].rstrip("\n").splitlines()
+        if before and before[-1].strip() == NOT_RUN:
+            continue
+        out.append(m.group(1))
+    return out
+
+
+def test_python_blocks_are_found_and_the_marker_keeps_one_out():
+    text = "a\n\n```python\nx = 1\n```\n\n<!-- not-run -->\n```python\nraise SystemExit(1)\n```\n```sh\nls\n```\n"
+    assert python_blocks(text) == ["x = 1\n"]
+
+
+PAGES_WITH_CODE = sorted(p.name for p in DOCS.glob("*.md") if python_blocks(p.read_text(encoding="utf-8")))
+
+
+def test_the_pages_with_code_are_the_expected_ones():
+    # a page losing its example by a broken fence would silently drop out of the next test
+    assert {"getting-started.md", "controller.md", "vehicle.md", "gym.md", "studies.md"} <= set(PAGES_WITH_CODE)
+
+
+@pytest.mark.parametrize("page", PAGES_WITH_CODE)
+def test_the_code_blocks_of_the_docs_run(page, tmp_path):
+    """A page's blocks in order, as one script (a reader runs them one after the other), in a fresh
+    interpreter in an empty folder; each block asserts what its page says it shows."""
+    blocks = python_blocks((DOCS / page).read_text(encoding="utf-8"))
+    script = tmp_path / "page.py"
+    script.write_text("\n\n".join(blocks), encoding="utf-8")
+    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f"docs/{page}: {proc.stderr[-2000:]}"
+
+
+def test_the_scenario_example_is_a_valid_scenario():
+    from uuv_mujoco.scenario import parse_scenario
+
+    text = (DOCS / "scenarios.md").read_text(encoding="utf-8")
+    block = re.search(r"^```toml\n(.*?)^```", text, re.S | re.M).group(1)
+    sc = parse_scenario(tomllib.loads(block), "docs/scenarios.md")
+    assert sc.name == "mine" and sc.limits is not None
+
+
+def test_the_scenarios_page_names_every_key_the_parser_accepts():
+    from uuv_mujoco import scenario
+
+    text = (DOCS / "scenarios.md").read_text(encoding="utf-8")
+    keys = set(scenario._TOP) | {k for spec in scenario._TABLES.values() for k in spec}
+    missing = sorted(k for k in keys if f"`{k}`" not in text)
+    assert not missing, f"docs/scenarios.md does not name the keys {missing}"
+
+
+def test_the_studies_page_names_every_builtin_study():
+    from uuv_mujoco.study import builtin_studies
+
+    text = (DOCS / "studies.md").read_text(encoding="utf-8")
+    assert all(f"`{name}`" in text for name in builtin_studies()), list(builtin_studies())
+
+
+def test_nothing_cites_the_notes_no_user_has():
+    for path in [ROOT / "README.md", *DOCS.rglob("*.md"), ROOT / "mkdocs.yml"]:
+        assert "shared/" not in path.read_text(encoding="utf-8"), path
+
+
+def test_the_site_builds_strictly(tmp_path):
+    pytest.importorskip("mkdocs", reason="the docs extra: pip install 'uuv-mujoco[docs]'")
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    wall = time.perf_counter() - t0
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (tmp_path / "site" / "results" / "default" / "index.html").is_file()
+    assert wall < BUILD_BUDGET_S, f"mkdocs build took {wall:.1f} s"
+
+
+# -- the results pages ---------------------------------------------------------------------------
+def _manifest() -> dict:
+    return json.loads((RESULTS / "manifest.json").read_text(encoding="utf-8"))
+
+
+def test_the_manifest_records_every_fast_section_and_the_digests_of_its_files():
+    from uuv_mujoco.report import FAST, _digest
+
+    sections = _manifest()["sections"]
+    for name in FAST:
+        s = sections[name]
+        assert s["speed"] == "fast" and s["command"] and s["version"] and isinstance(s["seeds"], list), s
+        assert "commit" in s  # null outside a git checkout
+        for rel, digest in s["files"].items():
+            assert _digest(RESULTS / rel) == digest, f"{rel}: not the file the manifest recorded"
+
+
+def test_the_fast_sections_regenerate_to_the_committed_pages():
+    """``uuv-mujoco report --check`` on every fast section: a change to a law's or the plant's
+    arithmetic that moves a published number fails here until the pages are regenerated."""
+    from uuv_mujoco.report import FAST, check
+
+    problems = check(FAST, RESULTS, log=lambda _line: None)
+    assert problems == [], "\n".join(problems)
+
+
+def test_check_names_the_section_and_the_first_differing_line(tmp_path, capsys):
+    from uuv_mujoco.cli import main
+
+    shutil.copytree(RESULTS, tmp_path / "results")
+    page = tmp_path / "results" / "paper.md"
+    lines = page.read_text(encoding="utf-8").splitlines()
+    n = next(i for i, line in enumerate(lines) if line.startswith("| status"))
+    lines[n] = "| status | completed |"
+    page.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    assert main(["report", "--check", "--section", "paper", "--out", str(tmp_path / "results")]) == 1
+    err = capsys.readouterr().out
+    assert f"paper: {page}: line {n + 1}: committed '| status | completed |'" in err, err
+
+
+def test_the_default_pages_sentences_carry_the_tables_numbers():
+    """The verdict is generated from the run; here, that its numbers are the table's."""
+    text = (RESULTS / "default.md").read_text(encoding="utf-8")
+    final = re.search(r"^\| final ‖e_p‖ \| ([0-9.e−-]+) m \|$", text, re.M).group(1)
+    peak = re.search(r"^\| max ‖e_p‖ \| ([0-9.e−-]+) m \|$", text, re.M).group(1)
+    assert f"The run ends {final} m off" in text and f"Its largest error, {peak} m" in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("section", ["robustness", "laws"])
+def test_the_slow_sections_regenerate_to_the_committed_pages(section):
+    from uuv_mujoco.report import check
+
+    problems = check([section], RESULTS)
+    assert problems == [], "\n".join(problems)
