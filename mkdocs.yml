@@ -42,6 +42,7 @@ nav:
       - The default scenario: results/default.md
       - The paper's scenario as filed: results/paper.md
       - Actuator limits: results/limits.md
+      - A scene file alone is not the vehicle: results/scene.md
   - The paper's model and law: paper.md
   - Internals: internals.md
   - Speed: speed.md

@@ -13,6 +13,7 @@ section         speed   what it runs
 ``default``     fast    ``uuv-mujoco run default``: the summary, Theorem 1's verdict, figures
 ``paper``       fast    ``uuv-mujoco run paper`` as filed (1 ms): where and why it diverges
 ``limits``      fast    ``default`` with tight limits, with loose ones, and REMUS 100 with its own
+``scene``       fast    each preset's scene by plain MuJoCo and on the plant, under constant thrust
 ``robustness``  slow    ``uuv-mujoco study robustness`` (1000 runs): by mismatch, by current
 ``laws``        slow    ``uuv-mujoco study laws``: which law to fly, by mismatch, by current
 ==============  ======  ==================================================================
@@ -264,6 +265,46 @@ def _limits(folder: Path) -> list[int]:
     return []
 
 
+#: the constant thrust (N) and the time (s) of the plain-MuJoCo comparison
+PLAIN_THRUST_N = 20.0
+PLAIN_DURATION_S = 60.0
+
+
+def _scene(folder: Path) -> list[int]:
+    """Each preset's scene under a constant thrust: stepped by plain MuJoCo (no callback: no
+    damping, no added-mass acceleration terms) and on the plant, against the terminal speed of
+    model (5), where h1 v + h2 v² = u1."""
+    import mujoco
+
+    from .plant.model_file import VEHICLES, compile_scene, load_vehicle
+    from .plant.mujoco_plant import MujocoPlant
+
+    rows = []
+    for vehicle in VEHICLES:
+        model = compile_scene(vehicle)
+        data = mujoco.MjData(model)
+        data.ctrl[model.actuator("u1").id] = PLAIN_THRUST_N
+        steps = round(PLAIN_DURATION_S / model.opt.timestep)
+        mujoco.mj_step(model, data, steps)  # not a plant's data: the callback leaves it alone
+        plain = float(np.linalg.norm(data.qvel[:3]))
+        with MujocoPlant(vehicle) as plant:
+            plant.step(PLAIN_THRUST_N, np.zeros(3), nstep=steps)
+            damped = float(np.linalg.norm(plant.state.v))
+        h1, h2 = load_vehicle(vehicle).h[0:2]
+        terminal = float((-h1 + np.sqrt(h1 * h1 + 4 * h2 * PLAIN_THRUST_N)) / (2 * h2))
+        rows.append([vehicle, _g(plain, "m/s"), _g(damped, "m/s"), _g(terminal, "m/s")])
+    body = [
+        f"Each preset's `scene.xml` under a constant u1 = {PLAIN_THRUST_N:g} N for {PLAIN_DURATION_S:g} s, "
+        "from rest: stepped by plain MuJoCo (its viewer, dm_control, Gymnasium's MuJoCo environments step it "
+        "so), and on `MujocoPlant`, which installs the package's passive callback.", "",
+        _table(["vehicle", "plain MuJoCo", "the plant", "terminal speed of (5): h1 v + h2 v² = u1"], rows), "",
+        "Plain MuJoCo has no damping: the vehicle accelerates for the whole run. The plant settles at the speed "
+        "where the damping balances the thrust.",
+    ]
+    _page(folder, "scene", "A scene file alone is not the vehicle", SECTIONS_COMMANDS["scene"], body)
+    return []
+
+
 # -- slow sections (studies) ------------------------------------------------------------------------
 def _in_bin(value, lo: float, hi: float, last: bool) -> bool:
     return value is not None and lo <= value < hi + (1e-12 if last else 0.0)
@@ -372,6 +413,7 @@ SECTIONS_COMMANDS = {
     "default": "uuv-mujoco run default",
     "paper": "uuv-mujoco run paper",
     "limits": "uuv-mujoco run default with [limits] (tight, loose) and on remus100 with vehicle = true",
+    "scene": "each preset's scene.xml under constant thrust, by plain MuJoCo and on MujocoPlant",
     "robustness": "uuv-mujoco study robustness",
     "laws": "uuv-mujoco study laws",
 }
@@ -383,6 +425,7 @@ def _sections(work: Path | None) -> dict[str, Section]:
         Section("default", "The default scenario", True, SECTIONS_COMMANDS["default"], _default),
         Section("paper", "The paper's scenario as filed", True, SECTIONS_COMMANDS["paper"], _paper),
         Section("limits", "Actuator limits", True, SECTIONS_COMMANDS["limits"], _limits),
+        Section("scene", "A scene file alone is not the vehicle", True, SECTIONS_COMMANDS["scene"], _scene),
         Section("robustness", "Robustness study", False, SECTIONS_COMMANDS["robustness"],
                 lambda f: _study_page(f, "robustness", "Robustness study", work)),
         Section("laws", "Which law to fly", False, SECTIONS_COMMANDS["laws"],
@@ -400,13 +443,23 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _commit() -> str | None:
+def _git(*args: str) -> str | None:
     try:
-        proc = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-                              capture_output=True, text=True, timeout=10)
+        proc = subprocess.run(["git", *args], cwd=Path(__file__).resolve().parent, capture_output=True, text=True,
+                              timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
-    return (proc.stdout.strip() or None) if proc.returncode == 0 else None
+    return proc.stdout.strip() if proc.returncode == 0 else None
+
+
+def _commit() -> tuple[str | None, bool | None]:
+    """The checkout's commit (None outside a git checkout) and whether the package's code (not
+    the pages) differs from it, which makes the commit alone an incomplete record."""
+    commit = _git("rev-parse", "HEAD") or None
+    if commit is None:
+        return None, None
+    changed = _git("status", "--porcelain", "--", ".", "../viz", "../models")
+    return commit, None if changed is None else bool(changed)
 
 
 def _files(folder: Path, name: str) -> list[Path]:
@@ -435,6 +488,7 @@ def generate(names=None, out: Path = DEFAULT_OUT, work: Path | None = None, log=
     sections = _sections(work)
     manifest_path = out / MANIFEST
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"sections": {}}
+    commit, changed = _commit()
     for name in _names(names):
         s = sections[name]
         for old in _files(out, name):
@@ -445,7 +499,8 @@ def generate(names=None, out: Path = DEFAULT_OUT, work: Path | None = None, log=
         seeds = s.build(out)
         log(f"report: {name}: {time.perf_counter() - t0:.1f} s")
         manifest["sections"][name] = {
-            "command": s.command, "speed": "fast" if s.fast else "slow", "version": __version__, "commit": _commit(),
+            "command": s.command, "speed": "fast" if s.fast else "slow", "version": __version__, "commit": commit,
+            "code_changed_since_commit": changed,
             "seeds": seeds, "matplotlib": matplotlib.__version__,
             "files": {p.relative_to(out).as_posix(): _digest(p) for p in _files(out, name)},
         }
