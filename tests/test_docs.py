@@ -164,3 +164,48 @@ def test_the_slow_sections_regenerate_to_the_committed_pages(section):
 
     problems = check([section], RESULTS)
     assert problems == [], "\n".join(problems)
+
+
+# -- the study sections' tables (they need uuv_mujoco.stats and the rows' ``tracked``, from issue 18's
+# verdict work; until that is merged these skip) ----------------------------------------------------
+def _row(law, status, tracked, final, mismatch=0.1, current=0.05):
+    return {"controller": law, "limits": "none", "status": status, "tracked": tracked, "mismatch_max": mismatch,
+            "current_mps": current, "final_position_error_m": final if status == "completed" else None,
+            "max_position_error_after_settling_m": final, "peak_u1_N": 50.0, "peak_u2_Nm": 2.0, "saturation_u2": None}
+
+
+def test_law_table_counts_completed_and_tracked_runs_with_wilson_intervals():
+    stats = pytest.importorskip("uuv_mujoco.stats")
+    from uuv_mujoco.report import MISMATCH_BINS, law_table
+
+    rows = [_row("paper", "completed", True, 0.01), _row("paper", "completed", True, 0.03),
+            _row("paper", "completed", False, 26.6), _row("paper", "diverged", False, None)]
+    line = next(x for x in law_table(rows, "mismatch_max", MISMATCH_BINS, "mismatch").splitlines() if "| paper |" in x)
+    c_lo, c_hi = stats.wilson_interval(3, 4)
+    t_lo, t_hi = stats.wilson_interval(2, 4)
+    assert f"| 4 | 3/4 ({100 * c_lo:.0f}-{100 * c_hi:.0f} %) | 2/4 ({100 * t_lo:.0f}-{100 * t_hi:.0f} %) |" in line
+    assert "| 0.02 m |" in line  # the median final error of the tracked runs only, not the 26.6 m one
+
+
+def test_the_verdicts_say_when_the_draws_cannot_tell_two_laws_apart():
+    pytest.importorskip("uuv_mujoco.stats")
+    from uuv_mujoco.report import _verdicts
+
+    clear = [_row("a", "completed", True, 0.01)] * 20 + [_row("b", "diverged", False, None)] * 20
+    assert _verdicts(clear) == ["- limits none: `a` tracks the most draws, 20/20; its interval clears every other "
+                                "law's."]
+    close = ([_row("a", "completed", True, 0.01)] * 11 + [_row("a", "diverged", False, None)] * 9
+             + [_row("b", "completed", True, 0.01)] * 10 + [_row("b", "diverged", False, None)] * 10)
+    assert _verdicts(close) == ["- limits none: `a` tracks the most draws, 11/20; its interval overlaps that of "
+                                "`b` (10/20): this study does not tell them apart."]
+
+
+def test_a_single_law_study_gets_its_rate_not_a_comparison():
+    stats = pytest.importorskip("uuv_mujoco.stats")
+    from uuv_mujoco.report import _verdicts
+
+    rows = [dict(_row("paper", "completed", True, 0.01), limits=None)] * 3 + [dict(_row("paper", "diverged", False,
+                                                                                          None), limits=None)]
+    lo, hi = stats.wilson_interval(3, 4)
+    assert _verdicts(rows) == [f"- limits the scenario's: `paper` tracks 3 of 4 draws, {100 * lo:.0f}-{100 * hi:.0f} % "
+                               "at 95 % confidence."]

@@ -136,8 +136,8 @@ def _compare(folder: Path) -> list[int]:
         _table(["vehicle", "variant", "position", "orientation", "v", "ω"], rows), "",
         f"The exact variant stays within {_g(worst_exact, 'm', '.2g')} of the analytic model on every vehicle: that is "
         f"MuJoCo's {first.integrator} truncation error, the plant imposes model (5) exactly. "
-        + (f"The fluid variant with a current is {_g(max(r.max_position_error_m for r in fluid), 'm', '.2g')} off after "
-           f"{COMPARE_DURATION_S:g} s: the hydrodynamics the paper's model leaves out." if fluid else ""), "",
+        + (f"The fluid variant with a current is {_g(max(r.max_position_error_m for r in fluid), 'm', '.2g')} "
+           f"off after {COMPARE_DURATION_S:g} s: the hydrodynamics the paper's model leaves out." if fluid else ""), "",
         "![the exact variant's differences over time](compare/comparison.png)",
     ]
     _page(folder, "compare", "The plant against the analytic model", SECTIONS_COMMANDS["compare"], body)
@@ -155,7 +155,8 @@ def _summary_rows(s: dict) -> list[list[str]]:
         ["peak \\|u2\\|", _g(s["peak_u2_Nm"], "N m")],
         ["assumptions (14), (29), (40), (41)", {True: "hold", False: "fail", None: "—"}[s["assumptions_hold"]]],
         ["V(t) ≤ bound (42)", {True: "holds", False: "violated", None: "—"}[s["bound_holds"]]],
-        ["Theorem 1's c, ultimate bound √(2ε/c)", f"{_g(s['c_per_s'], '/s')}, {_g(s['ultimate_position_bound_m'], 'm')}"],
+        ["Theorem 1's c, ultimate bound √(2ε/c)",
+         f"{_g(s['c_per_s'], '/s')}, {_g(s['ultimate_position_bound_m'], 'm')}"],
     ]
 
 
@@ -257,7 +258,8 @@ def _limits(folder: Path) -> list[int]:
         _table(["limits", "status", "final ‖e_p‖", "max ‖e_p‖", "peak \\|u1\\|", "peak \\|u2\\|", "saturated"], rows),
         "",
         f"Under the tight limits the law winds up (it asks for {_g(tight['peak_u2_Nm'], 'N m')}) and the final error "
-        f"grows from {_g(summaries[0][1]['final_position_error_m'], 'm')} to {_g(tight['final_position_error_m'], 'm')}. "
+        f"grows from {_g(summaries[0][1]['final_position_error_m'], 'm')} to "
+        f"{_g(tight['final_position_error_m'], 'm')}. "
         + ("The loose limits never bind: the run is the unlimited one, bit for bit."
            if loose_same else "The loose limits change the run."),
     ]
@@ -306,6 +308,11 @@ def _scene(folder: Path) -> list[int]:
 
 
 # -- slow sections (studies) ------------------------------------------------------------------------
+def _lim(lim) -> str:
+    """A row's ``limits``: ``none``, ``vehicle``, or the base scenario's own (a study without a limits list)."""
+    return "the scenario's" if lim is None else str(lim)
+
+
 def _in_bin(value, lo: float, hi: float, last: bool) -> bool:
     return value is not None and lo <= value < hi + (1e-12 if last else 0.0)
 
@@ -326,7 +333,7 @@ def law_table(rows: list[dict], key: str, bins, label: str) -> str:
                 if not sel:
                     continue
                 tracked = [r for r in sel if r["tracked"]]
-                out.append([f"{lo:g}-{hi:g}", law, str(lim), str(len(sel)),
+                out.append([f"{lo:g}-{hi:g}", law, _lim(lim), str(len(sel)),
                             _rate(sum(r["status"] == "completed" for r in sel), len(sel)),
                             _rate(len(tracked), len(sel)),
                             _median([r["final_position_error_m"] for r in tracked], "m"),
@@ -353,7 +360,8 @@ def _overall(rows: list[dict]) -> list[list[str]]:
         for lim in dict.fromkeys(r["limits"] for r in rows):
             sel = [r for r in rows if r["controller"] == law and r["limits"] == lim]
             if sel:
-                out.append([law, str(lim), str(len(sel)), _rate(sum(r["status"] == "completed" for r in sel), len(sel)),
+                done = sum(r["status"] == "completed" for r in sel)
+                out.append([law, _lim(lim), str(len(sel)), _rate(done, len(sel)),
                             _rate(sum(bool(r["tracked"]) for r in sel), len(sel)),
                             _median([r["final_position_error_m"] for r in sel if r["tracked"]], "m"),
                             _median([r["peak_u2_Nm"] for r in sel], "N m")])
@@ -375,8 +383,13 @@ def _verdicts(rows: list[dict]) -> list[str]:
                 stats.append((k / len(sel), law, k, len(sel), wilson_interval(k, len(sel), CONFIDENCE)))
         stats.sort(key=lambda x: -x[0])
         best, others = stats[0], stats[1:]
+        if not others:
+            lo, hi = best[4]
+            lines.append(f"- limits {_lim(lim)}: `{best[1]}` tracks {best[2]} of {best[3]} draws, "
+                         f"{100 * lo:.0f}-{100 * hi:.0f} % at {100 * CONFIDENCE:.0f} % confidence.")
+            continue
         separated = [o for o in others if best[4][0] > o[4][1]]
-        lines.append(f"- limits {lim}: `{best[1]}` tracks the most draws, {best[2]}/{best[3]}; "
+        lines.append(f"- limits {_lim(lim)}: `{best[1]}` tracks the most draws, {best[2]}/{best[3]}; "
                      + ("its interval clears every other law's." if len(separated) == len(others) else
                         "its interval overlaps that of "
                         + ", ".join(f"`{o[1]}` ({o[2]}/{o[3]})" for o in others if o not in separated)
