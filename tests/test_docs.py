@@ -28,8 +28,8 @@ DOCS = ROOT / "docs"
 RESULTS = DOCS / "results"
 #: the marker that keeps a ```python block out of the run (shell-only or illustrative snippets)
 NOT_RUN = "<!-- not-run -->"
-#: a strict build of the site took 4-9 s on the shared 2-core machine (measured 2026-12); the
-#: brief's budget for it is 20 s, doubled for a loaded CI machine
+#: a strict build of the site took 5.1-5.8 s on the shared 2-core machine under load (2026-12-21,
+#: mkdocstrings included); the budget is 20 s, doubled for a loaded CI machine
 BUILD_BUDGET_S = 40.0
 
 
