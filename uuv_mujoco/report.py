@@ -339,7 +339,7 @@ def law_table(rows: list[dict], key: str, bins, label: str) -> str:
                             _median([r["final_position_error_m"] for r in tracked], "m"),
                             _median([r["max_position_error_after_settling_m"] for r in tracked], "m"),
                             _median([r["peak_u1_N"] for r in sel], "N"), _median([r["peak_u2_Nm"] for r in sel], "N m"),
-                            _median([r["saturation_u2"] for r in sel], spec=".0%")])
+                            _median([r["saturation_u2"] for r in sel], spec=".0%").replace("%", " %")])
     return _table([label, "law", "limits", "runs", "completed", "tracked", "final ‖e_p‖ (tracked)",
                    "max ‖e_p‖ after settling (tracked)", "peak \\|u1\\|", "peak \\|u2\\|", "u2 saturated"], out)
 
@@ -369,31 +369,50 @@ def _overall(rows: list[dict]) -> list[list[str]]:
 
 
 def _verdicts(rows: list[dict]) -> list[str]:
-    """Sentences derived from the rows: per limits setting, which law tracks the most draws, and
-    whether its Wilson interval clears every other law's (else the study cannot tell them apart)."""
+    """Sentences derived from the rows: per limits setting, which law tracks the most draws and
+    whether its Wilson interval clears every other law's (else the study cannot tell them apart);
+    then the runs that completed without tracking, which "completed" alone would count as success."""
     from .stats import wilson_interval
 
     lines = []
+    laws = list(dict.fromkeys(r["controller"] for r in rows))
     for lim in dict.fromkeys(r["limits"] for r in rows):
         stats = []
-        for law in dict.fromkeys(r["controller"] for r in rows):
+        for law in laws:
             sel = [r for r in rows if r["controller"] == law and r["limits"] == lim]
             if sel:
                 k = sum(bool(r["tracked"]) for r in sel)
                 stats.append((k / len(sel), law, k, len(sel), wilson_interval(k, len(sel), CONFIDENCE)))
         stats.sort(key=lambda x: -x[0])
-        best, others = stats[0], stats[1:]
-        if not others:
-            lo, hi = best[4]
-            lines.append(f"- limits {_lim(lim)}: `{best[1]}` tracks {best[2]} of {best[3]} draws, "
+        best = [x for x in stats if x[0] == stats[0][0]]
+        others = [x for x in stats if x[0] != stats[0][0]]
+        top = stats[0]
+        if len(stats) == 1:
+            lo, hi = top[4]
+            lines.append(f"- limits {_lim(lim)}: `{top[1]}` tracks {top[2]} of {top[3]} draws, "
                          f"{100 * lo:.0f}-{100 * hi:.0f} % at {100 * CONFIDENCE:.0f} % confidence.")
             continue
-        separated = [o for o in others if best[4][0] > o[4][1]]
-        lines.append(f"- limits {_lim(lim)}: `{best[1]}` tracks the most draws, {best[2]}/{best[3]}; "
-                     + ("its interval clears every other law's." if len(separated) == len(others) else
-                        "its interval overlaps that of "
-                        + ", ".join(f"`{o[1]}` ({o[2]}/{o[3]})" for o in others if o not in separated)
-                        + ": this study does not tell them apart."))
+        who = (f"`{top[1]}` tracks the most draws, {top[2]}/{top[3]}" if len(best) == 1 else
+               " and ".join(f"`{x[1]}`" for x in best) + f" track the most draws, {top[2]}/{top[3]} each")
+        close = [o for o in others if top[4][0] <= o[4][1]]
+        if not others:
+            tail = "."
+        elif not close:
+            tail = "; " + ("its" if len(best) == 1 else "their") + " interval clears every other law's."
+        else:
+            tail = ("; " + ("its" if len(best) == 1 else "their") + " interval overlaps that of "
+                    + ", ".join(f"`{o[1]}` ({o[2]}/{o[3]})" for o in close) + ": this study does not tell them apart.")
+        lines.append(f"- limits {_lim(lim)}: {who}{tail}")
+    loose = []
+    for law in laws:
+        for lim in dict.fromkeys(r["limits"] for r in rows):
+            n = sum(r["status"] == "completed" and not r["tracked"] for r in rows
+                    if r["controller"] == law and r["limits"] == lim)
+            if n:
+                loose.append(f"`{law}` with limits {_lim(lim)}: {n}")
+    if loose:
+        lines.append("- completed without tracking (ended or stayed outside the settle band): " + "; ".join(loose)
+                     + ".")
     return lines
 
 
