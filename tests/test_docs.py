@@ -209,3 +209,16 @@ def test_a_single_law_study_gets_its_rate_not_a_comparison():
     lo, hi = stats.wilson_interval(3, 4)
     assert _verdicts(rows) == [f"- limits the scenario's: `paper` tracks 3 of 4 draws, {100 * lo:.0f}-{100 * hi:.0f} % "
                                "at 95 % confidence."]
+
+
+def test_every_results_page_is_in_the_nav_and_linked_from_the_results_page():
+    """A section generated for the first time (the slow ones, after `uuv-mujoco report`) needs its
+    line in mkdocs.yml's nav and in docs/results.md's table, or readers never reach it."""
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    index = (DOCS / "results.md").read_text(encoding="utf-8")
+    pages = sorted(p.name for p in RESULTS.glob("*.md"))
+    assert pages, "docs/results/ has no page"
+    for name in pages:
+        assert f"results/{name}" in nav, f"mkdocs.yml: nav lacks results/{name}"
+        assert f"(results/{name})" in index, f"docs/results.md does not link results/{name}"
+    assert set(_manifest()["sections"]) == {Path(p).stem for p in pages}, "manifest.json and the pages disagree"
