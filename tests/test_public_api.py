@@ -267,7 +267,7 @@ def test_a_scenario_file_names_a_python_controller_found_beside_it(tmp_path):
     _write(tmp_path, "laws_for_test_a.py", LAW_MODULE)
     path = _python_scenario(tmp_path, '[controller]\nkind = "python"\nobject = "laws_for_test_a:Damped"\n'
                                       '[controller.params]\ngain = 2.0\n')
-    sc = um.load_scenario(path)
+    sc = um.load_scenario(path, trust_code=True)
     assert not sc.paper_law and sc.law_name() == "laws_for_test_a:Damped"
     ctrl = sc.make_controller(um.load_vehicle(sc.vehicle))
     assert ctrl.gain == 2.0 and ctrl.scenario_name == "default" and ctrl.mass == um.load_vehicle(sc.vehicle).M[0]
@@ -277,13 +277,11 @@ def test_a_scenario_file_names_a_python_controller_found_beside_it(tmp_path):
     # an instance (no params) works too
     path2 = _python_scenario(tmp_path, '[controller]\nkind = "python"\nobject = "laws_for_test_a:INSTANCE"\n',
                              name="inst.toml")
-    assert um.load_scenario(path2).make_controller(um.load_vehicle("bluerov2_heavy")).gain == 0.5
+    assert um.load_scenario(path2, trust_code=True).make_controller(um.load_vehicle("bluerov2_heavy")).gain == 0.5
 
 
 @pytest.mark.parametrize("controller, extra, words", [
-    ('[controller]\nkind = "python"\nobject = "no_such_module_xyz:f"\n', "", "no module named 'no_such_module_xyz'"),
-    ('[controller]\nkind = "python"\nobject = "laws_for_test_b:Nope"\n', "", "has no attribute 'Nope'"),
-    ('[controller]\nkind = "python"\nobject = "laws_for_test_b"\n', "", "form 'module:object'"),
+    ('[controller]\nkind = "python"\nobject = "laws_for_test_b"\n', "", "form 'module:attribute'"),
     ('[controller]\nkind = "python"\nobject = "laws_for_test_b:Damped"\nkr = 10.0\n', "",
      "kr is not a key of kind = 'python'"),
     ('[controller]\nkind = "python"\nobject = "laws_for_test_b:Damped"\n', "[estimates]\nfraction = 0.8\n",
@@ -295,9 +293,24 @@ def test_a_bad_python_controller_entry_is_refused_naming_the_key(tmp_path, contr
     _write(tmp_path, "laws_for_test_b.py", LAW_MODULE)
     path = _python_scenario(tmp_path, controller, extra)
     with pytest.raises(ScenarioError) as err:
-        um.load_scenario(path)
+        um.load_scenario(path, trust_code=True)
     msg = str(err.value)
     assert words in msg and str(path) in msg and ("[controller]" in msg or "[estimates]" in msg), msg
+
+
+@pytest.mark.parametrize("obj, words", [
+    ("no_such_module_xyz:f", "no module named 'no_such_module_xyz'"),
+    ("laws_for_test_d:Nope", "has no attribute 'Nope'"),
+])
+def test_a_python_controller_that_cannot_be_found_is_named_when_a_run_builds_it(tmp_path, obj, words):
+    """Reading the file imports nothing; the run that builds the controller names the file and the key."""
+    _write(tmp_path, "laws_for_test_d.py", LAW_MODULE)
+    path = _python_scenario(tmp_path, f'[controller]\nkind = "python"\nobject = "{obj}"\n')
+    sc = um.load_scenario(path, trust_code=True)
+    with pytest.raises(ControllerError) as err:
+        sc.make_controller(um.load_vehicle(sc.vehicle))
+    msg = str(err.value)
+    assert words in msg and str(path) in msg and "[controller] object" in msg and "\n" not in msg, msg
 
 
 def test_a_scenario_names_a_vehicle_file_relative_to_itself(tmp_path, edited_model):
@@ -324,20 +337,27 @@ def test_a_scenario_names_a_vehicle_file_relative_to_itself(tmp_path, edited_mod
 def test_the_command_line_runs_a_python_controller_and_a_study_of_it(tmp_path, capsys):
     _write(tmp_path, "laws_for_test_c.py", LAW_MODULE)
     path = _python_scenario(tmp_path, '[controller]\nkind = "python"\nobject = "laws_for_test_c:Damped"\n')
-    assert main(["run", str(path), "--json", "--no-record", "--out", str(tmp_path / "o")]) == 0
+    assert main(["run", str(path), "--json", "--no-record", "--out", str(tmp_path / "o0")]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: names Python code 'laws_for_test_c:Damped'" in err and "--trust-code" in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "o0").exists(), err
+    assert main(["run", str(path), "--json", "--no-record", "--trust-code", "--out", str(tmp_path / "o")]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["controller"] == "damped test law" and s["theorem1"] == NOT_APPLICABLE and s["bound_holds"] is None
-    assert main(["run", str(path), "--no-record", "--out", str(tmp_path / "o2")]) == 0
+    assert main(["run", str(path), "--no-record", "--trust-code", "--out", str(tmp_path / "o2")]) == 0
     text = capsys.readouterr().out
     assert "controller damped test law" in text and "Theorem 1" in text and "not applicable" in text
     assert "assumptions" not in text
     study = _write(tmp_path, "st.toml", f'name = "s"\nbase = "{path.name}"\nruns = 2\nseed = 1\n'
                                         "[draw]\ninitial_offset_m = [0.0, 0.1]\n")
-    assert main(["study", str(study), "--workers", "1", "--out", str(tmp_path / "st")]) == 0
+    assert main(["study", str(study), "--workers", "1", "--out", str(tmp_path / "st0")]) == 2
+    err = capsys.readouterr().err
+    assert str(study) in err and "names Python code 'laws_for_test_c:Damped'" in err and "--trust-code" in err, err
+    assert main(["study", str(study), "--workers", "1", "--trust-code", "--out", str(tmp_path / "st")]) == 0
     capsys.readouterr()
     rows = [json.loads(line) for line in (tmp_path / "st" / "rows.jsonl").read_text().splitlines()[1:]]
     assert len(rows) == 2 and all(r["status"] == "completed" and r["bound_holds"] is None for r in rows)
     drawn = _write(tmp_path, "st2.toml", f'name = "s2"\nbase = "{path.name}"\nruns = 2\nseed = 1\n'
                                          "[draw]\nestimate_fraction = [0.5, 2.0]\n")
-    assert main(["study", str(drawn), "--workers", "1", "--out", str(tmp_path / "st2")]) == 2
+    assert main(["study", str(drawn), "--workers", "1", "--trust-code", "--out", str(tmp_path / "st2")]) == 2
     assert "estimate_fraction" in capsys.readouterr().err

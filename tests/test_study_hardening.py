@@ -148,11 +148,12 @@ def test_edited_model_files_of_a_scene_path_are_not_resumed(tmp_path, edited_mod
 def test_an_edited_python_controller_module_is_not_resumed(tmp_path):
     _python_base(tmp_path, "hardening_law_edit")
     st = _study(tmp_path, runs=1)
-    run_study(load_study(st), tmp_path / "out", workers=1)
+    run_study(load_study(st, trust_code=True), tmp_path / "out", workers=1)
     module = tmp_path / "hardening_law_edit.py"
     module.write_text(module.read_text().replace("-self.m * v[0]", "-2.0 * self.m * v[0]"))
-    with pytest.raises(StudyError, match=r"the python controller hardening_law_edit:Law changed"):
-        run_study(load_study(st), tmp_path / "out", workers=1)
+    with pytest.raises(StudyError, match=r"the python controller hardening_law_edit:Law changed .*"
+                                         r"hardening_law_edit\.py"):
+        run_study(load_study(st, trust_code=True), tmp_path / "out", workers=1)
 
 
 def test_another_package_version_is_not_resumed(tmp_path, monkeypatch):
@@ -276,7 +277,7 @@ def _failing_fsync(monkeypatch, log: Path, rows_before_failure: int):
 def test_a_write_error_stops_the_study_at_once_naming_the_file(tmp_path, monkeypatch, workers):
     tally = tmp_path / "tally.txt"
     _python_base(tmp_path, f"hardening_law_write{workers}", tally=tally, duration=1.0)
-    st = load_study(_study(tmp_path, runs=20))
+    st = load_study(_study(tmp_path, runs=20), trust_code=True)
     log = tmp_path / "out" / "rows.jsonl"
     _failing_fsync(monkeypatch, log, rows_before_failure=2)  # header + the first row, then the second fails
     t0 = time.perf_counter()
@@ -411,7 +412,7 @@ def test_a_killed_studys_workers_die_with_it(tmp_path):
     _python_base(tmp_path, "hardening_law_kill", tally=tally, delay=0.05, duration=20.0)  # ~100 s a run
     study = _study(tmp_path, runs=4)
     proc = subprocess.Popen([sys.executable, "-m", "uuv_mujoco.cli", "study", str(study), "--workers", "2",
-                             "--executor", "processes", "--out", str(tmp_path / "out")], cwd=tmp_path,
+                             "--executor", "processes", "--trust-code", "--out", str(tmp_path / "out")], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     workers: set[int] = set()
     try:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
+from .control import ControllerError
 from .outputs import RUN_OUTPUTS, claim, default_folder, dumps
 from .plant.model_file import DEFAULT_VEHICLE, VEHICLES
 
@@ -132,7 +133,7 @@ def _cmd_run_with(args, figures) -> int:
     from .plant.model_file import hull_semi_axes, load_vehicle
     from .scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(args.scenario, trust_code=args.trust_code)
     if args.timestep is not None:
         import dataclasses
 
@@ -295,7 +296,7 @@ def _cmd_view(args) -> int:
     if not is_vehicle:
         from .scenario import load_scenario
 
-        sc = load_scenario(target)  # errors in the file are reported before any window opens
+        sc = load_scenario(target, trust_code=args.trust_code)  # errors in the file come before any window
     problem = viewer.display_problem()
     if problem is not None:
         print(f"uuv-mujoco: {problem}, so MuJoCo's viewer cannot open. On a machine with a screen, "
@@ -344,7 +345,7 @@ def _cmd_study(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers}: must be a positive number of workers (default: all "
                          f"{available_cores()} cores)")
-    st = load_study(args.file, runs=args.runs)
+    st = load_study(args.file, runs=args.runs, trust_code=args.trust_code)
     folder = Path(args.out) if args.out else default_folder("out", f"study-{st.name}")
     with claim(folder) as out:  # one study per folder at a time; its rows are kept for resuming
         return _study_into(out, args, st, run_study, study_figures, collections)
@@ -413,6 +414,12 @@ def _cmd_list(args) -> int:
     return 0
 
 
+def _trust_flag(parser) -> None:
+    parser.add_argument("--trust-code", action="store_true",
+                        help="run the Python code a scenario or study file names ([controller] object, controllers); "
+                             "without it such a file is refused (the package's own laws need no flag)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uuv-mujoco", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -439,6 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output folder (default out/SCENARIO-PLANT)")
     r.add_argument("--no-record", action="store_true", help="skip the .rrd recording")
     r.add_argument("--json", action="store_true", help="print one JSON object")
+    _trust_flag(r)
     r.set_defaults(func=_cmd_run)
 
     sh = sub.add_parser("show", help="open a recording in the rerun viewer (needs a display)")
@@ -449,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
                                     "scenario's closed loop replayed (needs a display)")
     v.add_argument("target", help="a vehicle (preset name or scene .xml) or a scenario (built-in name or .toml)")
     v.add_argument("--seconds", type=float, default=None, help="close the viewer after this many seconds of wall time")
+    _trust_flag(v)
     v.set_defaults(func=_cmd_view)
 
     st = sub.add_parser("study", help="many runs drawn around a scenario: a table and summary figures")
@@ -461,6 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--dask", default=None, metavar="ADDRESS",
                     help="run on a Dask cluster: a scheduler address, or 'local' for a LocalCluster")
     st.add_argument("--runs", type=int, default=None, help="override the file's number of runs")
+    _trust_flag(st)
     st.set_defaults(func=_cmd_study)
 
     ls = sub.add_parser("list", help="the built-in scenarios")
@@ -487,7 +497,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("uuv-mujoco: interrupted (Ctrl-C)", file=sys.stderr)
         return 130
-    except (ValueError, RuntimeError, OSError) as exc:
+    except (ValueError, RuntimeError, OSError, ControllerError) as exc:  # the user's input or code
+        if os.environ.get("UUV_MUJOCO_TRACEBACK"):  # with the user's own frames (the cause of a ControllerError)
+            import traceback
+
+            traceback.print_exception(exc, file=sys.stderr)
         print(f"uuv-mujoco: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug of ours, not bad input: one line, the traceback on request

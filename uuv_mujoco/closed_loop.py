@@ -51,7 +51,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .control import check_controller, controller_name, is_paper_law
+from .control import ControllerError, check_controller, controller_name, is_paper_law
 from .paper.controller import Controller, theta2
 from .paper.kinematics import to_body
 from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, vector_field_kernel
@@ -203,7 +203,7 @@ def _min(a):
 
 
 def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=None, block_s: float = 10.0, *,
-        controller=None, loop: str = "auto") -> RunResult:
+        controller=None, loop: str = "auto", trust_code: bool = False) -> RunResult:
     """Run a scenario (a :class:`Scenario`, a built-in name or a file path) on ``plant``
     (``"mujoco"`` or ``"analytic"``; default the scenario's).
 
@@ -222,11 +222,16 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
     native loop (:mod:`uuv_mujoco.plant.native_loop`) and any other in Python; ``"python"`` forces
     the Python loop, ``"native"`` refuses a controller without a compiled form. Both loops give
     the same rows bit for bit.
+
+    ``trust_code``: a scenario file that names Python code runs it only when True
+    (:func:`~uuv_mujoco.scenario.load_scenario`). An exception other than an arithmetic one
+    raised by a user's ``evaluate`` stops the run as a
+    :class:`~uuv_mujoco.control.ControllerError` naming the controller and the time.
     """
     if loop not in LOOPS:
         raise ValueError(f"loop must be one of {LOOPS}, got {loop!r}")
     if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
+        scenario = load_scenario(scenario, trust_code=trust_code)
     kind = scenario.plant.kind if plant is None else plant
     if kind not in ("mujoco", "analytic"):
         raise ValueError(f"plant must be 'mujoco' or 'analytic', got {kind!r}")
@@ -256,6 +261,16 @@ def _prepare(ctrl, res_fields: dict) -> None:
         reset()
     res_fields["controller"] = controller_name(ctrl)
     res_fields["paper_law"] = is_paper_law(ctrl)
+
+
+def _raised(exc: Exception, ctrl, about: dict, t: float) -> Exception:
+    """What a user's ``evaluate`` raising ``exc`` at ``t`` becomes: a ControllerError naming the
+    controller and the time (the user's traceback is its cause); the package's own laws' errors
+    are the package's and go on as they are."""
+    if type(ctrl).__module__.split(".", 1)[0] == "uuv_mujoco":
+        return exc
+    return ControllerError(f"controller {about['controller']!r} raised at t = {t:.6g} s: {type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())}")
 
 
 def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: str = "auto") -> RunResult:
@@ -432,6 +447,11 @@ def _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks, 
             row += 1
             status, message = "diverged", f"the controller failed at t = {tk:.6g} s: {type(exc).__name__}: {exc}"
             break
+        except Exception as exc:  # the user's bug: it stops the command, named
+            err = _raised(exc, ctrl, about, tk)
+            if err is exc:
+                raise
+            raise err from exc
         u1, u2 = _checked_input(u1, u2, tk, about)
         finite = math.isfinite(u1) and math.isfinite(u2[0]) and math.isfinite(u2[1]) and math.isfinite(u2[2])
         if k % log_every == 0 or k == n or not finite:  # the final state is always logged
@@ -467,10 +487,10 @@ def _checked_input(u1, u2, tk: float, about: dict):
         u1f = float(u1)
         u2a = np.asarray(u2, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"controller {about['controller']!r} at t = {tk:.6g} s returned ({u1!r}, {u2!r}): "
+        raise ControllerError(f"controller {about['controller']!r} at t = {tk:.6g} s returned ({u1!r}, {u2!r}): "
                         f"u1 must be a number and u2 three numbers ({exc})") from None
     if u2a.shape != (3,):
-        raise TypeError(f"controller {about['controller']!r} at t = {tk:.6g} s returned u2 with {u2a.size} "
+        raise ControllerError(f"controller {about['controller']!r} at t = {tk:.6g} s returned u2 with {u2a.size} "
                         "entries: it must be three body torques (N m)")
     return u1f, u2a
 
@@ -559,7 +579,16 @@ def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
         xq[:] = x
         xq[3:7] /= math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
         traj.sample(t, sample)
-        u1, u2 = _checked_input(*ctrl.evaluate(t, sample, xq[0:3], xq[3:7], xq[7:10], xq[10:13]), t, about)
+        try:
+            u1, u2 = ctrl.evaluate(t, sample, xq[0:3], xq[3:7], xq[7:10], xq[10:13])
+        except ArithmeticError:
+            raise
+        except Exception as exc:  # the user's bug: it stops the command, named
+            err = _raised(exc, ctrl, about, t)
+            if err is exc:
+                raise
+            raise err from exc
+        u1, u2 = _checked_input(u1, u2, t, about)
         if lo is not None:  # the scenario's limits, as MuJoCo's ctrlrange clamps them
             u1 = min(max(u1, lo[0]), hi[0])
             u2 = np.clip(u2, lo[1:], hi[1:])

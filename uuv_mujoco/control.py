@@ -49,15 +49,19 @@ controller is it, and a run of any other law reports them as not applicable.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.machinery
+import importlib.util
 import sys
+import threading
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 __all__ = ["ControllerProtocol", "ControllerError", "is_paper_law", "controller_name", "resolve_object",
-           "check_controller"]
+           "check_controller", "load_module", "module_files", "names_user_code", "untrusted_message", "OWN_LAWS"]
 
 
 class ControllerError(TypeError):
@@ -100,21 +104,45 @@ def check_controller(controller, where: str = "controller") -> None:
             "evaluate(t, ref, p, q, v, w) -> (u1, u2) (see uuv_mujoco.control)")
 
 
-def resolve_object(ref: str, search_dir: str | Path | None = None):
-    """The object named by ``"package.module:attribute"`` (attribute may be dotted).
+#: The package's own laws (:mod:`uuv_mujoco.laws`): a file that names them names no user code
+#: and needs no trust; they always come from the installed package, never from a file's folder.
+OWN_LAWS = "uuv_mujoco.laws"
 
-    The module is imported as usual; if it is not found there and ``search_dir`` is given (the
-    folder of the scenario file that names it), it is imported from that folder.
+#: The words of the refusal of a file that names Python code without the user's trust.
+TRUST_HINT = "run it only if you trust it: pass --trust-code (or trust_code=True)"
+
+
+def names_user_code(ref: str) -> bool:
+    """True unless ``ref`` (``"module:attr"``) names one of the package's own laws (:data:`OWN_LAWS`).
+
+    Like ``trust_remote_code`` in Hugging Face's libraries: a data file (a scenario, a study) that
+    names code of anyone but this package runs it only when the user says they trust it."""
+    mod = ref.split(":", 1)[0] if isinstance(ref, str) else ""
+    return not (mod == OWN_LAWS or mod.startswith(OWN_LAWS + "."))
+
+
+def untrusted_message(where: str, ref: str) -> str:
+    """The one-line refusal: ``where`` (the file) names the code ``ref``."""
+    return f"{where}: names Python code {ref!r}; {TRUST_HINT}"
+
+
+def resolve_object(ref: str, search_dir: str | Path | None = None):
+    """The object named by ``"package.module:attribute"`` (attribute may be dotted): imports code.
+
+    The module is found by :func:`load_module` (``search_dir``, the folder of the file that names
+    it, first; then the installed modules). Errors are :class:`ControllerError` naming ``ref``.
     """
     if not isinstance(ref, str) or ref.count(":") != 1 or not all(ref.split(":")):
         raise ControllerError(f"{ref!r} must have the form 'module:object', e.g. 'my_laws:make_pd'")
     mod_name, attr = ref.split(":")
     try:
-        module = _import(mod_name, search_dir)
+        module = load_module(mod_name, search_dir)
     except ControllerError:
         raise
     except Exception as exc:  # the user's module raised while importing: say so, with its error
-        raise ControllerError(f"importing {mod_name!r} for {ref!r} failed: {type(exc).__name__}: {exc}") from exc
+        hint = (" (a module beside the file imports its siblings relatively: from . import name)"
+                if isinstance(exc, ModuleNotFoundError) else "")
+        raise ControllerError(f"importing {mod_name!r} for {ref!r} failed: {type(exc).__name__}: {exc}{hint}") from exc
     obj = module
     for part in attr.split("."):
         try:
@@ -125,25 +153,111 @@ def resolve_object(ref: str, search_dir: str | Path | None = None):
     return obj
 
 
-def _import(mod_name: str, search_dir):
-    try:
-        return importlib.import_module(mod_name)
-    except ModuleNotFoundError as exc:
-        missing_self = exc.name is not None and (mod_name == exc.name or mod_name.startswith(exc.name + "."))
-        if not missing_self or search_dir is None:
-            if missing_self:
-                raise ControllerError(f"no module named {mod_name!r}") from None
-            raise
-    folder = str(Path(search_dir).resolve())
-    sys.path.insert(0, folder)
+#: the prefix of the package each user folder's modules are imported under
+USER_PACKAGE_PREFIX = "_uuv_mujoco_user_"
+_lock = threading.RLock()  # one import of user code at a time: the record of what it loaded is exact
+#: module name -> {file: sha256} of the files its first import brought in from the user's folder
+_brought_in: dict[str, dict[str, str]] = {}
+
+
+def load_module(mod_name: str, search_dir: str | Path | None = None):
+    """The module ``mod_name`` (dotted or not) for a file in the folder ``search_dir``.
+
+    Lookup order: **the file's folder first** (``search_dir/first.py`` or a package
+    ``search_dir/first/__init__.py``, ``first`` the name's first component), then the installed
+    modules. A file beside a scenario travels with it and is what its author meant; an installed
+    module of the same name (python-control installs ``control``, for one) must never replace it
+    silently, while the reverse, a local file shadowing an installed module, is in plain sight
+    beside the file that names it. The package's own modules (``uuv_mujoco...``) always come from
+    the installed package.
+
+    A folder's modules are imported by path under a package of their own,
+    ``_uuv_mujoco_user_<hash of the resolved folder>``, never through ``sys.path`` nor under their
+    bare names in ``sys.modules``: two folders with a ``my_laws.py`` each run their own, and a
+    module imports its siblings relatively (``from . import helpers``). Each import records the
+    files it brought in from the folder (:func:`module_files`), for a study's fingerprint; a module
+    whose files changed since is imported again.
+    """
+    folder = _in_folder(mod_name, search_dir)
+    if folder is not None:
+        return _load_from_folder(mod_name, folder)
     try:
         return importlib.import_module(mod_name)
     except ModuleNotFoundError as exc:
         if exc.name is not None and (mod_name == exc.name or mod_name.startswith(exc.name + ".")):
-            raise ControllerError(f"no module named {mod_name!r} on the path nor in {folder}") from None
+            where = f" in {Path(search_dir).resolve()} nor" if search_dir is not None else ""
+            raise ControllerError(f"no module named {mod_name!r}{where} among the installed modules") from None
         raise
-    finally:
+
+
+def _folder_package(folder: Path) -> str:
+    """The name of the package that holds ``folder``'s modules (created, empty, on first use)."""
+    name = USER_PACKAGE_PREFIX + hashlib.sha256(str(folder).encode()).hexdigest()[:16]
+    if name not in sys.modules:
+        spec = importlib.machinery.ModuleSpec(name, None, is_package=True)
+        spec.submodule_search_locations = [str(folder)]
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+    return name
+
+
+def _load_from_folder(mod_name: str, folder: Path):
+    with _lock:
+        package = _folder_package(folder)
+        full = f"{package}.{mod_name}"
+        record = _brought_in.get(full)
+        if full in sys.modules and record is not None and _digests(record) != record:
+            for name in [n for n in sys.modules if n.startswith(package + ".")]:  # edited: import afresh
+                del sys.modules[name]
+            for name in [n for n in _brought_in if n.startswith(package + ".")]:
+                del _brought_in[name]
+            importlib.invalidate_caches()
+        before = set(sys.modules)
+        module = importlib.import_module(full)
+        if full not in _brought_in:
+            files = {full: getattr(module, "__file__", None)}
+            for name in set(sys.modules) - before:
+                path = getattr(sys.modules.get(name), "__file__", None)
+                if path and (name.startswith(package + ".") or Path(path).resolve().is_relative_to(folder)):
+                    files[name] = path
+            _brought_in[full] = _digests({str(Path(p).resolve()): "" for p in files.values() if p})
+        return module
+
+
+def _digests(files: dict[str, str]) -> dict[str, str]:
+    out = {}
+    for path in files:
         try:
-            sys.path.remove(folder)
-        except ValueError:
-            pass
+            out[path] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError:
+            out[path] = "<missing>"
+    return out
+
+
+def module_files(ref: str, search_dir: str | Path | None = None) -> dict[str, str]:
+    """``{file: sha256}`` of the code ``ref`` runs: for a module from the user's folder, every
+    file its import brought in from there (the module and the helpers it imports); for an
+    installed module, its own file. Imports the module (call it only for code that will run)."""
+    mod_name = ref.split(":", 1)[0]
+    try:
+        module = load_module(mod_name, search_dir)
+    except ControllerError:
+        raise
+    except Exception as exc:
+        raise ControllerError(f"importing {mod_name!r} for {ref!r} failed: {type(exc).__name__}: {exc}") from exc
+    with _lock:
+        record = _brought_in.get(module.__name__)
+        if record is not None:
+            return _digests(record)
+    path = getattr(module, "__file__", None)
+    return _digests({str(Path(path).resolve()): ""}) if path else {}
+
+
+def _in_folder(mod_name: str, search_dir) -> Path | None:
+    """The resolved ``search_dir`` if the module's first component is a file or package there."""
+    first = mod_name.split(".", 1)[0]
+    if search_dir is None or first == "uuv_mujoco":
+        return None
+    folder = Path(search_dir).resolve()
+    if (folder / f"{first}.py").is_file() or (folder / first / "__init__.py").is_file():
+        return folder
+    return None

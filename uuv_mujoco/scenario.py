@@ -35,8 +35,10 @@ File layout (every table and key; defaults in brackets)::
 as the presets are when the scenario is read. The paper's law is always built from the vehicle's
 model file (:mod:`uuv_mujoco.plant.model_file`), so a scenario never repeats a vehicle's numbers.
 A ``kind = "python"`` controller is any object of the controller protocol
-(:mod:`uuv_mujoco.control`); its module is imported as usual or, failing that, from the scenario
-file's folder. The ``[estimates]`` and ``[bounds]`` tables belong to the paper's law and are
+(:mod:`uuv_mujoco.control`); its module is looked for in the scenario file's folder first, then
+among the installed modules (:func:`uuv_mujoco.control.load_module`), and imported only when a
+run builds the controller. A file that names Python code other than the package's own laws is
+refused unless the user trusts it (``trust_code=True``, ``--trust-code``). The ``[estimates]`` and ``[bounds]`` tables belong to the paper's law and are
 refused with a python controller.
 """
 
@@ -56,7 +58,7 @@ from .paper.dynamics import State, StateError
 from .paper.fast import FastController
 from .paper.trajectory import TRAJECTORIES
 from .paper.vehicle import VehicleParams
-from .control import ControllerError, check_controller, resolve_object
+from .control import ControllerError, check_controller, names_user_code, resolve_object, untrusted_message
 from .plant.model_file import VEHICLES, ModelFileError, load_vehicle, vehicle_limits
 
 __all__ = ["Scenario", "PlantSpec", "PythonController", "ScenarioError", "load_scenario", "builtin_scenarios",
@@ -91,31 +93,73 @@ class PythonController:
     """A user's controller named in a scenario file: ``[controller] kind = "python"``.
 
     ``ref`` is ``"module:attribute"``; the attribute is either a controller (an object with
-    ``evaluate``, used as it is) or a factory (a class or function) called as
+    ``evaluate``, **copied** for each run with :func:`copy.deepcopy`, so that no two runs, on
+    threads or one after the other, share its state) or a factory (a class or function) called as
     ``factory(vehicle, scenario, **params)`` with the vehicle's :class:`VehicleParams` (the
     model file's numbers) and the :class:`Scenario`. ``search_dir`` is the folder the module is
-    imported from when it is not importable as it is (the scenario file's folder).
+    looked for in first (the scenario file's; :func:`~uuv_mujoco.control.load_module`). Nothing
+    is imported until :meth:`build` (a run building its controller). ``where`` locates the
+    reference in its file, for messages.
     """
 
     ref: str
     params: dict = dataclasses.field(default_factory=dict)
     search_dir: str | None = None
+    where: str = ""
+
+    @property
+    def _where(self) -> str:
+        return self.where or repr(self.ref)
 
     def resolve(self):
-        return resolve_object(self.ref, self.search_dir)
+        """The object the reference names (imports its module); :class:`ControllerError` naming the file."""
+        try:
+            return resolve_object(self.ref, self.search_dir)
+        except ControllerError as exc:
+            raise ControllerError(f"{self._where}: {exc}") from exc.__cause__
 
     def build(self, vehicle: VehicleParams, scenario: Scenario):
+        """A controller of its own for one run; every failure of the user's object is a
+        :class:`ControllerError` naming the file and the reference."""
+        import copy
+        import inspect
+
+        where = self._where
         obj = self.resolve()
         if isinstance(obj, type) or not callable(getattr(obj, "evaluate", None)):
             if not callable(obj):
-                raise ControllerError(f"{self.ref}: is neither a controller (no evaluate method) nor a factory")
-            ctrl = obj(vehicle, scenario, **self.params)
+                raise ControllerError(f"{where}: is neither a controller (an object with evaluate(t, ref, p, q, v, "
+                                      "w)) nor a factory returning one")
+            try:
+                signature = inspect.signature(obj)
+            except (TypeError, ValueError):  # a builtin without one: the call says what is wrong
+                signature = None
+            if signature is not None:
+                try:
+                    signature.bind(vehicle, scenario, **self.params)
+                except TypeError as exc:
+                    kind = "a class whose __init__" if isinstance(obj, type) else "a factory that"
+                    raise ControllerError(
+                        f"{where}: cannot be called as factory(vehicle, scenario, **params) with params "
+                        f"{sorted(self.params)}: {exc} (a factory is {kind} takes (vehicle, scenario) and the "
+                        "[controller.params] keys)") from None
+            try:
+                ctrl = obj(vehicle, scenario, **self.params)
+            except Exception as exc:  # the user's factory failed: its error, named
+                raise ControllerError(f"{where}: the factory raised {type(exc).__name__}: {exc}") from exc
         else:
             if self.params:
-                raise ControllerError(f"{self.ref} is a controller instance, not a factory: it takes no "
-                                      f"[controller.params] (got {sorted(self.params)})")
-            ctrl = obj
-        check_controller(ctrl, f"{self.ref} returned")
+                raise ControllerError(f"{where} is a controller instance, not a factory: it takes no "
+                                      f"[controller.params] (got {sorted(self.params)}); name a factory to give "
+                                      "it parameters")
+            try:
+                ctrl = copy.deepcopy(obj)  # each run its own state: threads, processes, one worker alike
+            except Exception as exc:
+                raise ControllerError(
+                    f"{where} is a controller instance, which each run copies (copy.deepcopy) so that runs do "
+                    f"not share its state, but it cannot be copied ({type(exc).__name__}: {exc}): name a factory "
+                    "that builds one instead") from exc
+        check_controller(ctrl, f"{where} returned")
         return ctrl
 
 
@@ -426,8 +470,21 @@ def _read_table(doc: dict, table: str | None, spec: dict, src: str) -> dict:
     return out
 
 
-def parse_scenario(doc: dict, source: str = "<dict>") -> Scenario:
-    """A :class:`Scenario` from a parsed TOML document; raises :class:`ScenarioError`."""
+def parse_scenario(doc: dict, source: str = "<dict>", trust_code: bool = False) -> Scenario:
+    """A :class:`Scenario` from a parsed TOML document; raises :class:`ScenarioError`.
+
+    Nothing is imported. A document that names Python code (``[controller] object``, other than
+    the package's own laws, :func:`~uuv_mujoco.control.names_user_code`) is refused, once it is
+    otherwise valid, unless ``trust_code`` is True: its code would run with the user's rights.
+    """
+    sc = _parse(doc, source)
+    pc = sc.python_controller
+    if pc is not None and not trust_code and names_user_code(pc.ref):
+        raise ScenarioError(untrusted_message(source, pc.ref))
+    return sc
+
+
+def _parse(doc: dict, source: str) -> Scenario:
     top = _read_table(doc, None, _TOP, source)
     vehicle = _vehicle(top["vehicle"], source)
     python_controller = _python_controller(doc, source)
@@ -581,15 +638,12 @@ def _python_controller(doc: dict, source: str) -> PythonController | None:
         if table in doc:
             raise ScenarioError(f"{source}: [{table}] belongs to the paper's law; a scenario with [controller] "
                                 "kind = 'python' leaves it out")
-    spec = PythonController(ref=ref, params=dict(params), search_dir=str(_source_dir(source).resolve()))
-    try:
-        obj = spec.resolve()
-    except ControllerError as exc:
-        raise ScenarioError(f"{where} object = {ref!r}: {exc}") from None
-    if not callable(obj) and not callable(getattr(obj, "evaluate", None)):
-        raise ScenarioError(f"{where} object = {ref!r}: is neither a controller (an object with "
-                            "evaluate(t, ref, p, q, v, w)) nor a factory returning one")
-    return spec
+    if ref.count(":") != 1 or not all(ref.split(":")):
+        raise ScenarioError(f"{where} object = {ref!r}: must have the form 'module:attribute', e.g. "
+                            "'my_laws:make_pd'")
+    # nothing is imported here: the module is found and run only when a run builds its controller
+    return PythonController(ref=ref, params=dict(params), search_dir=str(_source_dir(source).resolve()),
+                            where=f"{where} object = {ref!r}")
 
 
 def _paper_law(t: dict, source: str):
@@ -633,8 +687,13 @@ def builtin_scenarios() -> dict[str, Path]:
     return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.toml"))}
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path."""
+def load_scenario(name_or_path: str | Path, trust_code: bool = False) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path.
+
+    ``trust_code``: a file that names Python code (``[controller] object = "module:attr"``) is
+    refused unless it is True (``--trust-code`` on the command line), as ``trust_remote_code``
+    in Hugging Face's libraries: reading it imports nothing, running it runs that code.
+    """
     builtins = builtin_scenarios()
     if isinstance(name_or_path, str) and name_or_path in builtins:
         path = builtins[name_or_path]
@@ -643,7 +702,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if path.suffix != ".toml":
             raise ScenarioError(
                 f"{name_or_path!r} is neither a built-in scenario ({', '.join(builtins)}) nor a .toml file")
-    return parse_scenario(read_toml(path, "scenario"), str(path))
+    return parse_scenario(read_toml(path, "scenario"), str(path), trust_code=trust_code)
 
 
 def read_toml(path: Path, what: str, error: type[ScenarioError] = ScenarioError) -> dict:

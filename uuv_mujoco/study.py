@@ -36,7 +36,9 @@ The row log, ``rows.jsonl`` in the output folder, is what makes a study resumabl
 - Its first line records what the rows depend on (:meth:`Study.fingerprint_parts`): the study
   file (its keys but ``runs``: more runs of the same study resume), the seed, draws, duration and
   timestep, the base scenario file's bytes, the vehicle's model files (the scene and every file
-  it includes or loads), a python controller's module source, and the package version. A study
+  it includes or loads), a python controller's code (its module and every file its import brought
+  in from the user's folder, each named, so that a changed helper is named too), and the package
+  version. A study
   started again on that folder refuses, naming what changed, unless all of them are the same.
 - Each finished row is appended as one line, written whole and fsynced. On opening, a torn
   last line (a crash mid-write: no newline, or not JSON) is cut away and that row runs again; a
@@ -62,7 +64,6 @@ import itertools
 import json
 import math
 import os
-import sys
 import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
@@ -153,11 +154,20 @@ class Study:
         }
         if self.base.python_controller is not None:
             pc = self.base.python_controller
-            parts["controller"] = _digest(pc.ref.encode(), _module_source(pc.ref, pc.search_dir))
+            files = _code_files([pc.ref], pc.search_dir)
+            parts["controller"] = _digest(pc.ref.encode(), json.dumps(files, sort_keys=True).encode())
+            parts["controller_files"] = files
         refs = [LAWS.get(c, c) for c in self.controllers if LAWS.get(c, c) is not None]
-        if refs:  # the laws compared: their modules' sources
-            parts["laws"] = _digest(*(r.encode() + _module_source(r, None) for r in refs))
+        if refs:  # the laws compared: the files of their modules and of what those imported
+            files = _code_files(refs, self.controllers_dir)
+            parts["laws"] = _digest(*(r.encode() for r in refs), json.dumps(files, sort_keys=True).encode())
+            parts["laws_files"] = files
         return parts
+
+    @property
+    def controllers_dir(self) -> str | None:
+        """The folder ``controllers = ["module:attr"]`` modules are looked for in first: the study file's."""
+        return str(Path(self.source).resolve().parent) if self.source.endswith(".toml") else None
 
     def fingerprint(self) -> str:
         """A hash of :meth:`fingerprint_parts`."""
@@ -173,14 +183,17 @@ class Study:
             "settings": "the study's seed, draws, duration or timestep changed",
             "base": f"the base scenario {Path(self.base.source).name} changed",
             "model": f"the model files of {vehicle} changed",
-            "controller": (f"the python controller {pc.ref} changed (its module's source)" if pc is not None
-                           else "the controller changed (the rows are of a python controller, this base runs the "
-                                "paper's law)"),
+            "controller": (f"the python controller {pc.ref} changed (its module's source"
+                           f"{_changed_files(old.get('controller_files'), new.get('controller_files'))})"
+                           if pc is not None else "the controller changed (the rows are of a python controller, this "
+                                                  "base runs the paper's law)"),
+            "laws": (f"the laws compared changed (their modules' source"
+                     f"{_changed_files(old.get('laws_files'), new.get('laws_files'))})"),
         }
         out = []
         if old.get("version") != new.get("version"):
             out.append(f"the package version changed from {old.get('version')} to {new.get('version')}")
-        for key in ("study", "settings", "base", "model", "controller"):
+        for key in ("study", "settings", "base", "model", "controller", "laws"):
             if old.get(key) != new.get(key):
                 out.append(words[key])
         return out
@@ -225,34 +238,29 @@ def _model_files(vehicle: str) -> list[bytes]:
     return model_file.scene_chunks(vehicle)
 
 
-def _module_source(ref: str, search_dir: str | None) -> bytes:
-    """The source of the module ``ref`` names (as the scenario imports it: the path, then
-    ``search_dir``); if it cannot be found, nothing (the reference alone then counts)."""
-    import importlib.util
+def _code_files(refs, search_dir: str | None) -> dict[str, str]:
+    """``{file: sha256 prefix}`` of every file the modules of ``refs`` ran from
+    (:func:`~uuv_mujoco.control.module_files`: for a module from the user's folder, all that its
+    import brought in from there), named relative to ``search_dir`` when inside it. Imports them:
+    called when the study runs, never when it is read."""
+    from .control import module_files
 
-    mod = ref.split(":", 1)[0]
+    out = {}
+    root = Path(search_dir).resolve() if search_dir else None
+    for ref in refs:
+        for path, digest in module_files(ref, search_dir).items():
+            p = Path(path)
+            name = p.relative_to(root).as_posix() if root is not None and p.is_relative_to(root) else p.as_posix()
+            out[name] = digest[:16]
+    return out
 
-    def find():
-        try:
-            spec = importlib.util.find_spec(mod)
-        except Exception:  # a parent package that cannot be imported: count the reference alone
-            return None
-        return spec.origin if spec is not None and spec.has_location else None
 
-    origin = find()
-    if origin is None and search_dir:
-        folder = str(Path(search_dir).resolve())
-        sys.path.insert(0, folder)
-        try:
-            origin = find()
-        finally:
-            try:
-                sys.path.remove(folder)
-            except ValueError:
-                pass
-    if origin is None or not Path(origin).is_file():
-        return b""
-    return Path(origin).read_bytes()
+def _changed_files(old, new) -> str:
+    """``: a.py, b.py`` naming the files that differ between two ``{file: digest}`` records, or ``""``."""
+    if not isinstance(old, dict) or not isinstance(new, dict):
+        return ""
+    changed = sorted(f for f in set(old) | set(new) if old.get(f) != new.get(f))
+    return f": {', '.join(changed)}" if changed else ""
 
 
 def builtin_studies() -> dict[str, Path]:
@@ -260,8 +268,12 @@ def builtin_studies() -> dict[str, Path]:
     return {p.stem: p for p in sorted(STUDY_DIR.glob("*.toml"))}
 
 
-def load_study(path: str | Path, runs: int | None = None) -> Study:
-    """A built-in study by name (``robustness``, ``robustness_ci``), or a TOML file by path."""
+def load_study(path: str | Path, runs: int | None = None, trust_code: bool = False) -> Study:
+    """A built-in study by name (``robustness``, ``robustness_ci``), or a TOML file by path.
+
+    ``trust_code``: a study whose base scenario or ``controllers`` name Python code (other than
+    the package's own laws) is refused unless it is True (``--trust-code``); nothing is imported
+    while the file is read (:func:`~uuv_mujoco.scenario.load_scenario`)."""
     builtins = builtin_studies()
     if isinstance(path, str) and path in builtins:
         path = builtins[path]
@@ -298,7 +310,7 @@ def load_study(path: str | Path, runs: int | None = None) -> Study:
     if base_ref.endswith(".toml") and not Path(base_ref).is_absolute():
         base_ref = str(path.parent / base_ref)
     try:
-        base = load_scenario(base_ref)
+        base = load_scenario(base_ref, trust_code=trust_code)
     except ScenarioError as exc:
         raise StudyError(f"{path}: base = {_toml(doc['base'])}: {exc}") from None
     plant = base.plant
@@ -348,6 +360,12 @@ def load_study(path: str | Path, runs: int | None = None) -> Study:
     if controllers and not base.paper_law:
         raise StudyError(f"{path}: controllers = {_toml(list(controllers))}: the laws are built from the base "
                          "scenario's paper-law tables (gains, estimates, bounds), which it does not have")
+    if not trust_code:
+        from .control import names_user_code, untrusted_message
+
+        for c in controllers:
+            if c not in LAWS and names_user_code(c):
+                raise StudyError(untrusted_message(f"{path}: controllers", c))
     limits = _names(doc, "limits", path, lambda x: x in ("none", "vehicle"), "'none' or 'vehicle'")
     if "vehicle" in limits:
         from .plant.model_file import vehicle_limits
@@ -374,14 +392,17 @@ def _names(doc: dict, key: str, path, ok, allowed: str) -> tuple:
     return tuple(value)
 
 
-def _variant_controller(name: str | None, sc: Scenario):
-    """The controller object of a variant (None: the scenario's own)."""
+def _variant_controller(name: str | None, sc: Scenario, study: Study):
+    """The controller object of a variant (None: the scenario's own); a ``module:attr`` is looked
+    for beside the study file first (:func:`~uuv_mujoco.control.load_module`)."""
     if name is None or LAWS.get(name, name) is None:
         return None
-    from .control import resolve_object
     from .plant.model_file import load_vehicle
+    from .scenario import PythonController
 
-    return resolve_object(LAWS.get(name, name))(load_vehicle(sc.vehicle), sc)
+    ref = LAWS.get(name, name)
+    spec = PythonController(ref=ref, search_dir=study.controllers_dir, where=f"{study.source}: controllers {ref!r}")
+    return spec.build(load_vehicle(sc.vehicle), sc)
 
 
 def _toml(value) -> str:
@@ -467,7 +488,7 @@ def run_row(study: Study, j: int, progress=None) -> dict:
         from .plant.model_file import vehicle_limits
 
         sc = sc.replace(limits=vehicle_limits(sc.vehicle))
-    res = run(sc, controller=_variant_controller(name, sc), progress=progress)
+    res = run(sc, controller=_variant_controller(name, sc, study), progress=progress)
     row.update(run=j, draw=i, controller=name or res.controller, limits=lim)
     s = res.summary()
     sat = s["saturation_fraction"]
@@ -629,8 +650,8 @@ def available_cores() -> int:
 EXECUTORS = ("threads", "processes")
 
 
-def run_study(study: Study, out: Path, workers: int | None = None, dask_address: str | None = None,
-              progress=None, notify=None, executor: str = "threads") -> list[dict]:
+def run_study(study: Study | str | Path, out: Path, workers: int | None = None, dask_address: str | None = None,
+              progress=None, notify=None, executor: str = "threads", trust_code: bool = False) -> list[dict]:
     """Run the study's missing rows (local threads or processes, or a Dask cluster) and write the table.
 
     ``executor``: ``"threads"`` (the default: threads of this process; the native closed loop
@@ -640,7 +661,12 @@ def run_study(study: Study, out: Path, workers: int | None = None, dask_address:
     still to do. ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of
     ``workers`` processes. ``progress(done, runs)`` after each row; ``notify(message)`` says when
     the workers asked for were capped. Returns the rows by index: the same for every executor.
+    ``study``: a :class:`Study`, or a study's name or file, read with ``trust_code``
+    (:func:`load_study`). A python controller named by instance is copied for each row, so a
+    stateful one gives the same table on every executor.
     """
+    if not isinstance(study, Study):
+        study = load_study(study, trust_code=trust_code)
     cores = available_cores()
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise StudyError(f"workers = {workers!r}: must be a positive number of workers (None: all {cores} cores)")
