@@ -243,3 +243,97 @@ def test_the_real_command_in_a_fresh_interpreter(tmp_path, edits, code):
         assert s["sim_time_s"] == doc["duration"] and summary.is_relative_to((tmp_path / "out").resolve()), summary
     else:
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+#: user modules of every kind a scenario or study may name; each leaves a marker when imported
+USER_CODE = {
+    "factory": "class Law:\n    def __init__(self, vehicle, scenario, gain=1.0):\n        self.gain = gain\n"
+               "    def evaluate(self, t, ref, p, q, v, w):\n        return 0.0, [0.0, 0.0, -self.gain * w[2]]\n",
+    "instance": "class _L:\n    def evaluate(self, t, ref, p, q, v, w):\n        return 0.0, [0.0, 0.0, 0.0]\n"
+                "Law = _L()\n",
+    "factory_raises": "def Law(vehicle, scenario, **kw):\n    return len(3)\n",
+    "class_not_a_factory": "class Law:\n    def __init__(self, gain):\n        pass\n"
+                           "    def evaluate(self, t, ref, p, q, v, w):\n        return 0.0, [0.0, 0.0, 0.0]\n",
+    "evaluate_raises": "class Law:\n    def __init__(self, vehicle, scenario, **kw):\n        pass\n"
+                       "    def evaluate(self, t, ref, p, q, v, w):\n        raise LookupError('my bug')\n",
+    "import_raises": "raise ImportError('this module cannot be imported')\n",
+}
+#: the kinds that run to completion when trusted
+RUNS = {"factory", "instance"}
+
+
+@st.composite
+def code_cases(draw):
+    kind = draw(st.sampled_from(sorted(USER_CODE)))
+    module = draw(st.sampled_from(["my_laws", "control", "numpy_like", "law2"]))
+    command = draw(st.sampled_from(["run", "view", "study_base", "study_controllers"]))
+    params = draw(st.booleans()) and kind != "import_raises"
+    invalid = draw(st.sampled_from([None, None, "no_trajectory", "bad_duration"]))
+    return kind, module, command, params, invalid, draw(st.booleans())
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(case=code_cases())
+def test_files_naming_code_run_it_only_when_trusted(tmp_path_factory, case):
+    """A file that names Python code: refused with exit 2 and nothing imported unless trusted; an
+    invalid one, or ``view`` without a display, imports nothing even when trusted; trusted and
+    valid, it runs, and the code's own errors are exit 2 naming the file or the controller."""
+    kind, module, command, params, invalid, trust = case
+    work = tmp_path_factory.mktemp("code") / "work"
+    work.mkdir()
+    marker = work / "imported.marker"
+    (work / f"{module}.py").write_text("from pathlib import Path\nPath(__file__).with_name('imported.marker')"
+                                       ".write_text('x')\n" + USER_CODE[kind])
+    ref = f"{module}:Law"
+    doc = json.loads(json.dumps(BASE))
+    doc["duration"] = 0.1
+    if command != "study_controllers":
+        for table in ("estimates", "bounds"):
+            doc.pop(table)
+        doc["controller"] = {"kind": "python", "object": ref}
+        if params:
+            doc["controller"]["params"] = {"gain": 2.0}
+    if invalid == "no_trajectory":
+        doc.pop("trajectory")
+    elif invalid == "bad_duration":
+        doc["duration"] = -1.0
+    (work / "scenario.toml").write_text(_toml(doc))
+    flag = ["--trust-code"] if trust else []
+    if command == "run":
+        argv = ["run", "scenario.toml", "--no-record", "--json", "--out", "o"] + flag
+    elif command == "view":
+        argv = ["view", "scenario.toml"] + flag
+    else:
+        study = {"name": "c", "base": "scenario.toml", "runs": 1, "seed": 1}
+        if command == "study_controllers":
+            study["controllers"] = ["paper", ref]
+        (work / "study.toml").write_text(_toml(study))
+        argv = ["study", "study.toml", "--workers", "1", "--out", "o"] + flag
+    saved = {k: os.environ.pop(k) for k in ("DISPLAY", "WAYLAND_DISPLAY", "UUV_MUJOCO_TRACEBACK") if k in os.environ}
+    try:
+        rc, out, err = _run(argv, work)
+    finally:
+        os.environ.update(saved)
+    assert rc in (0, 1, 2), (rc, err)
+    assert "Traceback" not in err and "internal error" not in err, err
+    if rc == 2:
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert len(lines) == 1 and lines[0].startswith("uuv-mujoco: error: "), err
+    if invalid is not None:
+        assert rc == 2 and not marker.exists(), (rc, err)
+        return
+    if not trust:
+        assert rc == 2 and f"names Python code '{ref}'" in err and "--trust-code" in err, err
+        assert not marker.exists()
+        return
+    if command == "view":  # no display here: nothing runs, nothing is imported
+        assert rc == 1 and "no display" in err and not marker.exists(), (rc, err)
+        return
+    assert marker.exists(), (rc, err)  # it ran, so it was imported
+    if kind in RUNS and not (kind == "instance" and params):
+        assert rc == 0, err
+    else:
+        assert rc == 2, (rc, out, err)
+        where = "controllers" if command == "study_controllers" else "[controller] object"
+        assert (f"{where} '{ref}'" in err or f"{where} = '{ref}'" in err
+                or "raised at t = " in err), err

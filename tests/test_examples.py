@@ -105,7 +105,8 @@ def _cli() -> str | None:
 
 @pytest.mark.skipif(_cli() is None, reason="the uuv-mujoco command is not installed")
 def test_cli_runs_pd_toml_from_anywhere(tmp_path):
-    proc = _run([_cli(), "run", str(EXAMPLES / "pd.toml"), "--json", "--no-record", "--out", str(tmp_path / "o")],
+    proc = _run([_cli(), "run", str(EXAMPLES / "pd.toml"), "--trust-code", "--json", "--no-record", "--out",
+                 str(tmp_path / "o")],
                 tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads(proc.stdout)

@@ -219,7 +219,7 @@ def test_a_users_controller_named_in_a_scenario_file_runs(installed):
     for name in ("pd.toml", "pd_controller.py"):
         shutil.copy(ROOT / "examples" / name, work / name)
     out = installed.outside / "run-pd"
-    proc = installed.run("run", work / "pd.toml", "--json", "--out", out)
+    proc = installed.run("run", work / "pd.toml", "--trust-code", "--json", "--out", out)
     assert proc.returncode == 0, _explain(proc)
     s = json.loads(proc.stdout)
     assert s["status"] == "completed" and s["sim_time_s"] == 60.0, _explain(proc)

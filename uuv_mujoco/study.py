@@ -154,12 +154,12 @@ class Study:
         }
         if self.base.python_controller is not None:
             pc = self.base.python_controller
-            files = _code_files([pc.ref], pc.search_dir)
+            files = _code_files([(pc.ref, pc.where or pc.ref)], pc.search_dir)
             parts["controller"] = _digest(pc.ref.encode(), json.dumps(files, sort_keys=True).encode())
             parts["controller_files"] = files
         refs = [LAWS.get(c, c) for c in self.controllers if LAWS.get(c, c) is not None]
         if refs:  # the laws compared: the files of their modules and of what those imported
-            files = _code_files(refs, self.controllers_dir)
+            files = _code_files([(r, f"{self.source}: controllers {r!r}") for r in refs], self.controllers_dir)
             parts["laws"] = _digest(*(r.encode() for r in refs), json.dumps(files, sort_keys=True).encode())
             parts["laws_files"] = files
         return parts
@@ -239,16 +239,21 @@ def _model_files(vehicle: str) -> list[bytes]:
 
 
 def _code_files(refs, search_dir: str | None) -> dict[str, str]:
-    """``{file: sha256 prefix}`` of every file the modules of ``refs`` ran from
+    """``{file: sha256 prefix}`` of every file the modules of ``refs`` (``(ref, where)`` pairs,
+    ``where`` locating it in its file for errors) run from
     (:func:`~uuv_mujoco.control.module_files`: for a module from the user's folder, all that its
     import brought in from there), named relative to ``search_dir`` when inside it. Imports them:
     called when the study runs, never when it is read."""
-    from .control import module_files
+    from .control import ControllerError, module_files
 
     out = {}
     root = Path(search_dir).resolve() if search_dir else None
-    for ref in refs:
-        for path, digest in module_files(ref, search_dir).items():
+    for ref, where in refs:
+        try:
+            found = module_files(ref, search_dir)
+        except ControllerError as exc:
+            raise ControllerError(f"{where}: {exc}") from exc.__cause__
+        for path, digest in found.items():
             p = Path(path)
             name = p.relative_to(root).as_posix() if root is not None and p.is_relative_to(root) else p.as_posix()
             out[name] = digest[:16]
