@@ -286,6 +286,14 @@ FAULTY = """
 
 
     INSTANCE = NeedsGain(1.0)
+
+
+    class BadShape(NeedsGain):
+        def __init__(self, vehicle, scenario):
+            pass
+
+        def evaluate(self, t, ref, p, q, v, w):
+            return 0.0, [1.0, 2.0]
 """
 
 
@@ -295,6 +303,7 @@ FAULTY = """
     ("faulty_law:INSTANCE", "[controller.params]\ngain = 2.0\n", "is a controller instance, not a factory"),
     ("faulty_law:Law", "[controller.params]\nfail_at = 0.25\n",
      "controller 'faulty test law' raised at t = 0.25 s: KeyError: 'no such key'"),
+    ("faulty_law:BadShape", "", "returned u2 with 2 entries"),
 ])
 def test_a_users_error_is_exit_2_naming_the_file_or_the_controller(tmp_path, capsys, monkeypatch, obj, params,
                                                                     words):
@@ -305,7 +314,7 @@ def test_a_users_error_is_exit_2_naming_the_file_or_the_controller(tmp_path, cap
     rc, _, err_text = _cli(argv, capsys)
     assert rc == 2 and err_text.count("\n") == 1 and err_text.startswith("uuv-mujoco: error: "), err_text
     assert words in err_text and "internal error" not in err_text, err_text
-    if "raised at" not in words:
+    if "raised at" not in words and "returned" not in words:
         assert f"{path}: [controller] object = '{obj}'" in err_text, err_text
     # the user's traceback on request: their own file and line
     monkeypatch.setenv("UUV_MUJOCO_TRACEBACK", "1")
@@ -321,3 +330,29 @@ def test_an_evaluate_error_on_the_analytic_model_names_the_time_and_the_controll
                           trust_code=True)
     with pytest.raises(ControllerError, match=r"controller 'faulty test law' raised at t = 0\.1\d* s: KeyError"):
         um.run(sc, plant="analytic")
+
+
+def test_a_users_arithmetic_error_and_reset_error_name_the_controller():
+    import numpy as np
+
+    sc = um.load_scenario("default").replace(duration=0.2)
+
+    class Divides:
+        name = "divides"
+
+        def evaluate(self, t, ref, p, q, v, w):
+            return (1.0 / 0.0 if t >= 0.1 else 0.0), np.zeros(3)
+
+    res = um.run(sc, controller=Divides(), loop="python")
+    assert res.status == "diverged" and res.message.startswith(
+        "controller 'divides' raised at t = 0.1 s: ZeroDivisionError"), res.message
+
+    class BadReset(Divides):
+        name = "bad reset"
+
+        def reset(self):
+            raise RuntimeError("cannot reset")
+
+    with pytest.raises(ControllerError, match=r"controller 'bad reset' raised at t = 0 s: RuntimeError: cannot "
+                                              r"reset \(in reset\(\)\)"):
+        um.run(sc, controller=BadReset())

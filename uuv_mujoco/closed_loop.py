@@ -256,11 +256,17 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
 
 
 def _prepare(ctrl, res_fields: dict) -> None:
-    reset = getattr(ctrl, "reset", None)
-    if callable(reset):
-        reset()
     res_fields["controller"] = controller_name(ctrl)
     res_fields["paper_law"] = is_paper_law(ctrl)
+    reset = getattr(ctrl, "reset", None)
+    if callable(reset):
+        try:
+            reset()
+        except Exception as exc:  # a user's reset(): its error, named
+            err = _raised(exc, ctrl, res_fields, 0.0)
+            if err is exc:
+                raise
+            raise ControllerError(f"{err} (in reset())") from exc
 
 
 def _raised(exc: Exception, ctrl, about: dict, t: float) -> Exception:
@@ -445,7 +451,8 @@ def _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks, 
         except ArithmeticError as exc:  # the law's arithmetic broke down: the run stops here, said so
             t[row], x[row], pd[row] = tk, xk, sample[0]
             row += 1
-            status, message = "diverged", f"the controller failed at t = {tk:.6g} s: {type(exc).__name__}: {exc}"
+            status, message = "diverged", f"controller {about['controller']!r} raised at t = {tk:.6g} s: " \
+                                          f"{type(exc).__name__}: {exc}"
             break
         except Exception as exc:  # the user's bug: it stops the command, named
             err = _raised(exc, ctrl, about, tk)
@@ -607,7 +614,7 @@ def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
             sol = solve_ivp(f, (0.0, sc.duration), sc.initial.to_array(), method=spec.method, t_eval=t_eval,
                             rtol=spec.rtol, atol=spec.atol)
     except ArithmeticError as exc:  # the law's arithmetic broke down inside the integrator
-        failed = f"the controller failed at t = {reached[0]:.6g} s: {type(exc).__name__}: {exc}"
+        failed = f"controller {about['controller']!r} raised at t = {reached[0]:.6g} s: {type(exc).__name__}: {exc}"
         sol = SimpleNamespace(success=True, t=np.zeros(0), y=np.zeros((13, 0)), message="")
     status, message = "completed", ""
     xs = sol.y.T.copy()
