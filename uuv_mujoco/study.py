@@ -242,8 +242,8 @@ def _code_files(refs, search_dir: str | None) -> dict[str, str]:
     """``{file: sha256 prefix}`` of every file the modules of ``refs`` (``(ref, where)`` pairs,
     ``where`` locating it in its file for errors) run from
     (:func:`~uuv_mujoco.control.module_files`: for a module from the user's folder, all that its
-    import brought in from there), named relative to ``search_dir`` when inside it. Imports them:
-    called when the study runs, never when it is read."""
+    import brought in from there), named relative to ``search_dir`` when inside it, else by module
+    name. Imports them: called when the study runs, never when it is read."""
     from .control import ControllerError, module_files
 
     out = {}
@@ -255,7 +255,10 @@ def _code_files(refs, search_dir: str | None) -> dict[str, str]:
             raise ControllerError(f"{where}: {exc}") from exc.__cause__
         for path, digest in found.items():
             p = Path(path)
-            name = p.relative_to(root).as_posix() if root is not None and p.is_relative_to(root) else p.as_posix()
+            # a file of the user's folder by its path there; an installed module by its name (not
+            # where it is installed: the same code in another environment resumes)
+            name = p.relative_to(root).as_posix() if root is not None and p.is_relative_to(root) else \
+                ref.split(":", 1)[0]
             out[name] = digest[:16]
     return out
 
