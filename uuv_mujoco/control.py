@@ -43,6 +43,12 @@ Optional members the loop uses when they exist:
     one; ``evaluate`` must give the same numbers (the Python loop is used with
     ``run(..., loop="python")``, and on the analytic model). See :mod:`uuv_mujoco.paper.native_abi`.
 
+A file names a controller as ``"module:attr"`` (a scenario's ``[controller] object``, a study's
+``controllers``). Such a file runs code: it is refused unless the user trusts it
+(``trust_code=True``, ``--trust-code``; :func:`names_user_code`), reading it imports nothing, and
+the run that builds the controller imports the module by path (:func:`load_module`: the file's
+folder first, under a package of its own, never through ``sys.path``).
+
 Theorem 1's monitors belong to the paper's law only: :func:`is_paper_law` says whether a
 controller is it, and a run of any other law reports them as not applicable.
 """

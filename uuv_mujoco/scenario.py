@@ -14,8 +14,9 @@ File layout (every table and key; defaults in brackets)::
                   method ["BDF"] | "Radau" | "LSODA", rtol [1e-6], atol [1e-9]
     [controller]  kind ["paper"] | "python"
                   paper: form ["discrete"] | "continuous", kr, kz, alpha, delta1, sigma, eps1, eps2
-                  python: object = "module:attribute" (a controller, or a factory called as
-                  factory(vehicle, scenario, **params)), [controller.params] (optional table)
+                  python: object = "module:attribute" (a controller, copied for each run, or a
+                  factory called as factory(vehicle, scenario, **params)), [controller.params]
+                  (optional table); runs only with trust_code=True (--trust-code)
     [estimates]   (paper) fraction: θ̂1 = fraction·θ1 and θ̂2 = fraction·θ2, entry by entry
     [bounds]      (paper) kind = "published": theta_bar (θ̄ = theta_bar·θ in (52)), B [0.1];
                   kind = "box": lower, upper (θ known to lie in [lower·θ, upper·θ]), B [1e-6]
