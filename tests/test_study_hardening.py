@@ -533,3 +533,27 @@ def test_any_study_document_either_loads_or_names_its_problem(tmp_path, changes)
     else:
         assert isinstance(st.name, str) and 1 <= st.runs <= study_mod.MAX_RUNS and 0 <= st.seed < 2**63
         assert math.isfinite(st.base.duration) and st.base.duration > 0
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(names=hst.lists(hst.sampled_from(["paper", "nominal", "geometric", "uuv_mujoco.laws.nominal:make_nominal",
+                                         "marked_study_law:make", "marked_study_law:Other", "no_colon", "a:b:c",
+                                         ""]), max_size=4),
+       trust=hst.booleans())
+def test_a_studys_controllers_are_read_without_importing_and_code_needs_trust(tmp_path, names, trust):
+    marker = tmp_path / "imported.marker"
+    _write(tmp_path, "marked_study_law.py", f"open({str(marker)!r}, 'w').write('x')\n")
+    path = _write(tmp_path, "c.toml", f'name = "c"\nbase = "default"\nruns = 1\nseed = 1\n'
+                                      f"controllers = {json.dumps(names)}\n")
+    try:
+        st = load_study(path, trust_code=trust)
+    except StudyError as exc:
+        msg = str(exc)
+        assert msg.startswith(f"{path}: ") and "\n" not in msg, msg
+        user = [n for n in names if n.startswith("marked_study_law:")]
+        if not trust and user and "names Python code" in msg:
+            assert f"names Python code '{user[0]}'" in msg and "--trust-code" in msg, msg
+    else:
+        assert st.controllers == tuple(names)
+        assert trust or not any(n.startswith("marked_study_law:") for n in names)
+    assert not marker.exists()  # reading a study imports nothing, trusted or not
