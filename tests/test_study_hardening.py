@@ -148,11 +148,12 @@ def test_edited_model_files_of_a_scene_path_are_not_resumed(tmp_path, edited_mod
 def test_an_edited_python_controller_module_is_not_resumed(tmp_path):
     _python_base(tmp_path, "hardening_law_edit")
     st = _study(tmp_path, runs=1)
-    run_study(load_study(st), tmp_path / "out", workers=1)
+    run_study(load_study(st, trust_code=True), tmp_path / "out", workers=1)
     module = tmp_path / "hardening_law_edit.py"
     module.write_text(module.read_text().replace("-self.m * v[0]", "-2.0 * self.m * v[0]"))
-    with pytest.raises(StudyError, match=r"the python controller hardening_law_edit:Law changed"):
-        run_study(load_study(st), tmp_path / "out", workers=1)
+    with pytest.raises(StudyError, match=r"the python controller hardening_law_edit:Law changed .*"
+                                         r"hardening_law_edit\.py"):
+        run_study(load_study(st, trust_code=True), tmp_path / "out", workers=1)
 
 
 def test_another_package_version_is_not_resumed(tmp_path, monkeypatch):
@@ -276,7 +277,7 @@ def _failing_fsync(monkeypatch, log: Path, rows_before_failure: int):
 def test_a_write_error_stops_the_study_at_once_naming_the_file(tmp_path, monkeypatch, workers):
     tally = tmp_path / "tally.txt"
     _python_base(tmp_path, f"hardening_law_write{workers}", tally=tally, duration=1.0)
-    st = load_study(_study(tmp_path, runs=20))
+    st = load_study(_study(tmp_path, runs=20), trust_code=True)
     log = tmp_path / "out" / "rows.jsonl"
     _failing_fsync(monkeypatch, log, rows_before_failure=2)  # header + the first row, then the second fails
     t0 = time.perf_counter()
@@ -411,7 +412,7 @@ def test_a_killed_studys_workers_die_with_it(tmp_path):
     _python_base(tmp_path, "hardening_law_kill", tally=tally, delay=0.05, duration=20.0)  # ~100 s a run
     study = _study(tmp_path, runs=4)
     proc = subprocess.Popen([sys.executable, "-m", "uuv_mujoco.cli", "study", str(study), "--workers", "2",
-                             "--executor", "processes", "--out", str(tmp_path / "out")], cwd=tmp_path,
+                             "--executor", "processes", "--trust-code", "--out", str(tmp_path / "out")], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     workers: set[int] = set()
     try:
@@ -532,3 +533,27 @@ def test_any_study_document_either_loads_or_names_its_problem(tmp_path, changes)
     else:
         assert isinstance(st.name, str) and 1 <= st.runs <= study_mod.MAX_RUNS and 0 <= st.seed < 2**63
         assert math.isfinite(st.base.duration) and st.base.duration > 0
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(names=hst.lists(hst.sampled_from(["paper", "nominal", "geometric", "uuv_mujoco.laws.nominal:make_nominal",
+                                         "marked_study_law:make", "marked_study_law:Other", "no_colon", "a:b:c",
+                                         ""]), max_size=4),
+       trust=hst.booleans())
+def test_a_studys_controllers_are_read_without_importing_and_code_needs_trust(tmp_path, names, trust):
+    marker = tmp_path / "imported.marker"
+    _write(tmp_path, "marked_study_law.py", f"open({str(marker)!r}, 'w').write('x')\n")
+    path = _write(tmp_path, "c.toml", f'name = "c"\nbase = "default"\nruns = 1\nseed = 1\n'
+                                      f"controllers = {json.dumps(names)}\n")
+    try:
+        st = load_study(path, trust_code=trust)
+    except StudyError as exc:
+        msg = str(exc)
+        assert msg.startswith(f"{path}: ") and "\n" not in msg, msg
+        user = [n for n in names if n.startswith("marked_study_law:")]
+        if not trust and user and "names Python code" in msg:
+            assert f"names Python code '{user[0]}'" in msg and "--trust-code" in msg, msg
+    else:
+        assert st.controllers == tuple(names)
+        assert trust or not any(n.startswith("marked_study_law:") for n in names)
+    assert not marker.exists()  # reading a study imports nothing, trusted or not
