@@ -43,6 +43,7 @@ from uuv_mujoco.compare import default_initial_state  # noqa: E402
 from uuv_mujoco.plant.model_file import hull_semi_axes, load_vehicle  # noqa: E402
 from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
 from uuv_mujoco.plant.native_loop import _call_law  # noqa: E402
+from uuv_mujoco.paper.native_abi import law_address  # noqa: E402
 from uuv_mujoco.scenario import load_scenario  # noqa: E402
 from uuv_mujoco.study import load_study, run_study  # noqa: E402
 
@@ -59,7 +60,7 @@ def _evaluations(fn, buf, samples, states, reps):
         for i in range(states.shape[0]):
             ref[:, :] = samples[i]
             x[:] = states[i]
-            _call_law(fn, 0.0, ref.ctypes.data, x.ctypes.data, buf.ctypes.data, u.ctypes.data)
+            _call_law(fn, 0.0, ref.ctypes.data, x.ctypes.data, buf.ctypes.data, buf.size, u.ctypes.data)
     return u[0]
 
 
@@ -108,7 +109,8 @@ def main(argv=None) -> int:
     veh = load_vehicle(sc.vehicle)
     times, samples, states = _states(sc)
     ctrl = sc.make_controller(veh)
-    fn, buf, _ = ctrl.native()
+    law, buf, _ = ctrl.native()
+    fn = law_address(law)
     reps = 200
     _evaluations(fn, buf, samples, states, 1)
     hull = hull_semi_axes(sc.vehicle)

@@ -20,7 +20,7 @@ from uuv_mujoco.closed_loop import run
 from uuv_mujoco.laws.geometric import make_geometric
 from uuv_mujoco.laws.nominal import nominal
 from uuv_mujoco.paper.dynamics import State
-from uuv_mujoco.paper.native_abi import LAW_SIGNATURE
+from uuv_mujoco.paper.native_abi import LAW_SIGNATURE, signal_short_buffer
 from uuv_mujoco.paper.trajectory import Helix, Lawnmower
 from uuv_mujoco.plant.model_file import load_vehicle
 from uuv_mujoco.scenario import load_scenario
@@ -124,7 +124,10 @@ def test_an_explosion_stops_both_alike(base):
 # A user's compiled law in the C convention of uuv_mujoco.paper.native_abi: a PD law on p_d that
 # gives up (NaN) after t = 2 s, and the same law in Python.
 @numba.cfunc(LAW_SIGNATURE, nopython=True)
-def _pd_native(t, ref, x, buf, u):
+def _pd_native(t, ref, x, buf, n_buffer, u):
+    if n_buffer < 2:  # the convention: check the buffer's length before touching it
+        signal_short_buffer(numba.carray(u, (4,)), 2)
+        return
     r = numba.carray(ref, (4, 3))
     xs = numba.carray(x, (13,))
     k = numba.carray(buf, (2,))
@@ -149,7 +152,7 @@ class _PD:
         return 40.0 * (ref[0, 0] - p[0]) - 60.0 * v[0], u2
 
     def native(self):
-        return (_pd_native.address, np.array([40.0, 60.0]), None) if self.compiled else None
+        return (_pd_native, np.array([40.0, 60.0]), None) if self.compiled else None
 
 
 def test_a_users_compiled_law_runs_natively_and_stops_on_a_nonfinite_input(base):

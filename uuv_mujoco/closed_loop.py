@@ -55,11 +55,12 @@ from .control import check_controller, controller_name, is_paper_law
 from .paper.controller import Controller, theta2
 from .paper.kinematics import to_body
 from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, vector_field_kernel
+from .paper.native_abi import checked_native, short_buffer_need
 from .paper.theorem import lyapunov_V, mismatch_margins, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .plant.model_file import load_vehicle
 from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded
-from .plant.mujoco_plant import MujocoPlant, PlantError
+from .plant.mujoco_plant import MujocoFatalError, MujocoPlant, PlantError
 from .scenario import Scenario, load_scenario
 
 __all__ = ["run", "RunResult", "RunError", "monitors", "LOOPS"]
@@ -86,7 +87,7 @@ class RunResult:
     u1: np.ndarray  # (N,) N, commanded at t_k and held to t_k+1 (before any actuator limit)
     u2: np.ndarray  # (N, 3) N m, body, likewise
     pd: np.ndarray  # (N, 3) m, inertial
-    status: str = "completed"  # or "diverged", "integration failed"
+    status: str = "completed"  # or "diverged", "integration failed", "failed"
     message: str = ""
     wall_time_s: float = 0.0
     mon: dict = field(default_factory=dict)
@@ -282,6 +283,11 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
         if loop == "native" and native is None:
             raise ValueError(f"controller {about['controller']!r} has no compiled form (native()): "
                              "it runs in the Python loop (loop='python' or 'auto')")
+        unsafe = plant.native_unsafe() if native is not None else ""
+        if unsafe:  # MuJoCo's fatal errors are caught only in the Python loop (MujocoPlant.native_unsafe)
+            if loop == "native":
+                raise ValueError(f"loop='native' cannot step this plant: {unsafe}; loop='auto' runs it in Python")
+            native = None
         if native is not None:
             status, message, row, tk = _native_loop(plant, sc, native, noise, noisy, rng, t, x, u, pd, peaks,
                                                     progress, sink, block)
@@ -300,18 +306,16 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
 
 
 def _native_law(ctrl):
-    """The controller's compiled form ``(address, buffer, finish)``, or None (it has none)."""
+    """The controller's compiled form checked (:func:`~uuv_mujoco.paper.native_abi.checked_native`):
+    ``(address, buffer, finish)``, or None (it has none). A bare address, a function of another
+    signature or a buffer that would have to be copied raises ``NativeLawError``."""
     get = getattr(ctrl, "native", None)
     if not callable(get):
         return None
     law = get()
     if law is None:
         return None
-    address, buf, finish = law
-    buf = np.ascontiguousarray(buf, dtype=np.float64)
-    if not (isinstance(address, int) and address > 0):
-        raise TypeError(f"{type(ctrl).__name__}.native() gave address {address!r}: it must be a C function's address")
-    return address, buf, finish
+    return checked_native(law, f"{type(ctrl).__name__}.native()")
 
 
 #: control updates per call into the native loop when nothing asks for more frequent returns
@@ -356,7 +360,13 @@ def _native_loop(plant, sc, native, noise, noisy, rng, t, x, u, pd, peaks, progr
         if code == nl.EXPLODED:
             status, message = "diverged", _exploded_message(bad, tk, x[row - 1])
         elif code == nl.NONFINITE_INPUT:
-            status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+            need = short_buffer_need(u[row - 1], buf.size)
+            if need is None:
+                status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+            else:  # the law refused a short buffer (native_abi.signal_short_buffer): it computed nothing
+                u[row - 1] = math.nan
+                status, message = "failed", (f"the controller's compiled law needs a buffer of {need} float64, "
+                                             f"its native() gave {buf.size}: it computed nothing at t = {tk:.6g} s")
         elif code == nl.STEP_FAULT:
             try:
                 plant.raise_fault(tk)
@@ -447,7 +457,7 @@ def _python_loop(plant, sc, ctrl, about, noise, noisy, rng, t, x, u, pd, peaks, 
         try:
             plant.step(u1, u2, nstep=every)
         except PlantError as exc:
-            status, message = "diverged", str(exc)
+            status, message = "failed" if isinstance(exc, MujocoFatalError) else "diverged", str(exc)
             break
         if progress is not None and k % tick == 0:
             progress(tk)

@@ -100,11 +100,17 @@ when it has them); the estimates are no part of the plant, only of the paper's l
 offset is drawn before the estimates, twelve numbers whether or not every key is given.
 
 Rendering: ``render_mode=None`` only.
+
+Actions: exactly shape (4,), real numbers (strings, complex numbers, booleans and other shapes
+are refused with a ValueError); a refused action, a non-finite one included, changes nothing.
+Thread safety: one env is stepped by one thread at a time; ``step`` or ``reset`` while another
+thread is inside one raises :class:`~uuv_mujoco.plant.mujoco_plant.PlantBusyError`.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from pathlib import Path
 
 import gymnasium as gym
@@ -118,7 +124,7 @@ from ..paper.dynamics import State
 from ..paper.kinematics import quat_from_rotvec, quat_multiply
 from ..plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded
 from ..plant.model_file import VEHICLES, vehicle_limits
-from ..plant.mujoco_plant import MujocoPlant, PlantError
+from ..plant.mujoco_plant import MujocoPlant, PlantBusyError, PlantError
 from ..scenario import Scenario, load_scenario
 
 __all__ = ["TrackingEnv", "ControllerPolicy", "DEFAULT_INPUT_LIMITS", "GENERIC_INPUT_LIMITS", "OBSERVATION"]
@@ -164,6 +170,24 @@ def _scale_into(a, centre, half, lo, hi, u) -> bool:
         ui = centre[i] + half[i] * ai
         u[i] = min(max(ui, lo[i]), hi[i])
     return True
+
+
+def _checked_action(action) -> np.ndarray:
+    """``action`` as 4 float64, or ValueError: exactly shape (4,), real numbers (no strings,
+    complex numbers or booleans; ints and floats of any width)."""
+    if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == (4,):
+        return action
+    try:
+        a = np.asarray(action)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"TrackingEnv: an action is 4 real numbers (u1, u2x, u2y, u2z), got {action!r:.60} "
+                         f"({exc})") from None
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"TrackingEnv: an action is 4 real numbers (u1, u2x, u2y, u2z), got dtype {a.dtype} "
+                         f"({action!r:.60})")
+    if a.shape != (4,):
+        raise ValueError(f"TrackingEnv: an action has shape (4,) (u1, u2x, u2y, u2z), got shape {a.shape}")
+    return a.astype(np.float64)
 
 
 @numba.njit(cache=True)
@@ -307,6 +331,8 @@ class TrackingEnv(gym.Env):
         self._x = np.zeros(13)  # the state at the current update, as the plant's read_into gives it
         self._ref = np.zeros((4, 3))  # p_d, ṗ_d, p̈_d, p⃛_d at the current update (world)
         self._u = np.zeros(4)  # the input held over the last step (N, N m)
+        self._u_try = np.zeros(4)  # an action's input, kept only once it is accepted
+        self._busy = threading.Lock()  # held by the thread in step/reset
         self._obs = np.zeros(OBS_SIZE)  # the last observation (finite)
         self._k = 0
         self._t = 0.0
@@ -398,16 +424,19 @@ class TrackingEnv(gym.Env):
         return self._n
 
     def action_to_input(self, action) -> np.ndarray:
-        """The (u1, u2x, u2y, u2z) an action applies (N, N m)."""
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (4,):
-            raise ValueError(f"an action has 4 entries (u1, u2x, u2y, u2z), got shape {np.shape(action)}")
-        if self.action_mode == "raw":
-            return a.copy()
+        """The (u1, u2x, u2y, u2z) an action applies (N, N m); a wrong action raises ValueError."""
         u = np.empty(4)
-        if not _scale_into(a, self._centre, self._half, self._lo, self._hi, u):
-            raise ValueError(f"the action is not finite: {a.tolist()}")
+        self._input_into(_checked_action(action), u)
         return u
+
+    def _input_into(self, a: np.ndarray, u: np.ndarray) -> None:
+        """u of the checked action ``a``; a non-finite action raises ValueError (``u`` then partly written)."""
+        if self.action_mode == "raw":
+            u[:] = a
+            if not (math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2]) and math.isfinite(u[3])):
+                raise ValueError(f"TrackingEnv: the action is not finite: {a.tolist()}")
+        elif not _scale_into(a, self._centre, self._half, self._lo, self._hi, u):
+            raise ValueError(f"TrackingEnv: the action is not finite: {a.tolist()}")
 
     def input_to_action(self, u1: float, u2) -> np.ndarray:
         """The action that applies (u1, u2): itself in raw mode (exact), else (u − c)/h clipped to [−1, 1]."""
@@ -425,6 +454,15 @@ class TrackingEnv(gym.Env):
 
     # -- Gymnasium ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Gymnasium's reset; one thread at a time (another thread's call raises PlantBusyError)."""
+        if not self._busy.acquire(False):
+            self._in_use()
+        try:
+            return self._reset(seed, options)
+        finally:
+            self._busy.release()
+
+    def _reset(self, seed, options):
         super().reset(seed=seed)
         offset, est = self._offset, self._estimate_range
         if options:
@@ -458,25 +496,32 @@ class TrackingEnv(gym.Env):
         return self._obs.copy(), {"t": 0.0, "position_error_m": ep}
 
     def step(self, action):
+        """Gymnasium's step; one thread at a time (another thread's call raises PlantBusyError)."""
+        if not self._busy.acquire(False):
+            self._in_use()
+        try:
+            return self._step(action)
+        finally:
+            self._busy.release()
+
+    def _in_use(self):
+        raise PlantBusyError("TrackingEnv is being used by another thread: one env is stepped by one thread at a "
+                             "time (make one env per thread, or gymnasium's vector envs)")
+
+    def _step(self, action):
         if self._ended:
             raise RuntimeError("the episode has ended (terminated or truncated) or was never started: call reset()")
         u = self._u
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (4,):
-            a = a.reshape(-1)
-            if a.shape != (4,):
-                raise ValueError(f"an action has 4 entries (u1, u2x, u2y, u2z), got shape {np.shape(action)}")
-        if self.action_mode == "scaled":
-            if not _scale_into(a, self._centre, self._half, self._lo, self._hi, u):
-                raise ValueError(f"the action is not finite: {a.tolist()}")
-        else:
-            u[:] = a
-            if not (math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2]) and math.isfinite(u[3])):
-                raise ValueError(f"the action is not finite: {a.tolist()}")
+        a = _checked_action(action)
+        trial = self._u_try
+        self._input_into(a, trial)  # a refused action changes nothing
+        u[:] = trial
         k = self._k + 1
         t = k * self._dt if k < self._n else self.scenario.duration  # as run: t_k from k, the last at the duration
         try:
             self.plant.step(u[0], u[1:4], nstep=self._every)
+        except PlantBusyError:
+            raise
         except PlantError as exc:  # x keeps the state before the failing step
             return self._end(f"plant error: {exc}", t, math.nan)
         self._k, self._t = k, t

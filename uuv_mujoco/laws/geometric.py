@@ -122,6 +122,7 @@ import numpy as np
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.native_abi import LAW_SIGNATURE
 from ..paper.native_abi import at as _at
+from ..paper.native_abi import signal_short_buffer
 
 __all__ = ["GeometricController", "GeometricTerms", "make_geometric", "DEFAULT_GAINS", "attitude_errors",
            "desired_attitude", "DEFAULT_ESTIMATE_FRACTION"]
@@ -344,8 +345,12 @@ N_BUF = B_OUT + N_OUT
 
 
 @numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)
-def native_law(t, ref, x, buf, u):
-    """:func:`geometric_kernel` behind the C calling convention, keeping the mode in the buffer."""
+def native_law(t, ref, x, buf, n_buffer, u):
+    """:func:`geometric_kernel` behind the C calling convention, keeping the mode in the buffer; a
+    buffer of fewer than :data:`N_BUF` entries is left untouched and signalled (``signal_short_buffer``)."""
+    if n_buffer < N_BUF:
+        signal_short_buffer(numba.carray(u, (4,)), N_BUF)
+        return
     r = numba.carray(ref, (4, 3))
     xs = numba.carray(x, (13,))
     b = numba.carray(buf, (N_BUF,))
@@ -456,14 +461,14 @@ class GeometricController:
         return float(self.out[O_U1]), self.out[O_U2:O_U2 + 3]
 
     def native(self):
-        """``(address, buffer, finish)`` for the native closed loop (:mod:`uuv_mujoco.paper.native_abi`):
+        """``(law, buffer, finish)`` for the native closed loop (:mod:`uuv_mujoco.paper.native_abi`):
         :func:`native_law` with this law's gains, estimates and current mode."""
         buf = np.zeros(N_BUF)
         buf[B_CFG:B_CFG + N_CFG] = self.cfg
         buf[B_H:B_H + 6] = self.theta1_hat
         buf[B_G:B_G + 6] = self.g_hat
         buf[B_STEER] = 1.0 if self.steering else 0.0
-        return native_law.address, buf, self._native_finish
+        return native_law, buf, self._native_finish
 
     def _native_finish(self, buf: np.ndarray) -> None:
         self.out[:] = buf[B_OUT:B_OUT + N_OUT]

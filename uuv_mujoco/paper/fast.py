@@ -34,7 +34,7 @@ from .controller import (
     Rho2Published,
 )
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
-from .native_abi import LAW_SIGNATURE, at
+from .native_abi import LAW_SIGNATURE, at, signal_short_buffer
 
 __all__ = ["FastController"]
 
@@ -633,14 +633,14 @@ class FastController(Controller):
         return float(self.out[O_U1]), self.out[O_U2:O_U2 + 3]
 
     def native(self):
-        """``(address, buffer, finish)`` of :mod:`.native_abi`: :func:`native_law` with this law's
+        """``(law, buffer, finish)`` of :mod:`.native_abi`: :func:`native_law` with this law's
         parameters; ``finish`` copies the last update's signals back to ``out``, ``Y1``, ``φb``, ``Y2``."""
         buf = np.zeros(N_BUF)
         buf[B_CFG:B_CFG + N_CFG] = self.cfg
         buf[B_TH1:B_TH1 + 6] = self.theta1_hat
         buf[B_TH2:B_TH2 + N_THETA2] = self.theta2_hat
         buf[B_DELTA2:B_DELTA2 + N_THETA2] = self.delta2
-        return native_law.address, buf, self._native_finish
+        return native_law, buf, self._native_finish
 
     def _native_finish(self, buf: np.ndarray) -> None:
         self.out[:] = buf[B_OUT:B_OUT + N_OUT]
@@ -705,8 +705,12 @@ N_BUF = B_Y2 + 3 * N_THETA2
 
 
 @numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)
-def native_law(t, ref, x, buf, u):
-    """:func:`control_kernel` behind the C calling convention of :mod:`.native_abi`."""
+def native_law(t, ref, x, buf, n_buffer, u):
+    """:func:`control_kernel` behind the C calling convention of :mod:`.native_abi`; a buffer of
+    fewer than :data:`N_BUF` entries is left untouched and signalled (``signal_short_buffer``)."""
+    if n_buffer < N_BUF:
+        signal_short_buffer(numba.carray(u, (4,)), N_BUF)
+        return
     r = numba.carray(ref, (4, 3))
     xs = numba.carray(x, (13,))
     out = numba.carray(at(buf, B_OUT), (N_OUT,))

@@ -23,11 +23,21 @@ Guards: before each step the plant checks that MuJoCo's global passive callback 
 raises :class:`PlantError` if not. While a plant is open MuJoCo's warnings come to the package
 (:mod:`uuv_mujoco.plant.mujoco_log`), not to ``MUJOCO_LOG.TXT`` and stderr: a plant keeps those
 its own calls raised in ``mujoco_messages`` and quotes them in the :class:`PlantError`.
+A fatal MuJoCo error in a step (``mju_error``, which the binding turns into ``mujoco.FatalError``)
+is raised as :class:`MujocoFatalError` with MuJoCo's words; the plant then refuses to step until
+``set_state`` resets its data.
+
+Thread safety: different plants may be stepped on different threads at once. One plant is not
+thread-safe: ``step``, ``set_state``, ``run_native`` and ``close`` take the plant's lock without
+waiting, and a call while another thread holds it raises :class:`PlantBusyError` (instead of two
+threads writing one ``mjData``).
 """
 
 from __future__ import annotations
 
+import copy
 import ctypes
+import threading
 from pathlib import Path
 
 import mujoco
@@ -38,7 +48,7 @@ from . import mujoco_log, passive
 from .frames import mujoco_from_state, paper_state_into, state_from_mujoco
 from .model_file import DEFAULT_VEHICLE, check_model, compile_scene, scene_path, vehicle_params
 
-__all__ = ["MujocoPlant", "PlantError", "VARIANTS", "MUJOCO_DEFAULT_FLUIDCOEF"]
+__all__ = ["MujocoPlant", "PlantError", "MujocoFatalError", "PlantBusyError", "VARIANTS", "MUJOCO_DEFAULT_FLUIDCOEF"]
 
 VARIANTS = ("exact", "fluid")
 #: MuJoCo's default ellipsoid coefficients: blunt drag, slender drag, angular drag, Kutta lift,
@@ -49,6 +59,21 @@ MUJOCO_DEFAULT_FLUIDCOEF = (0.5, 0.25, 1.5, 1.0, 1.0)
 class PlantError(RuntimeError):
     """The simulation cannot go on: a non-finite state, a MuJoCo warning during a step, or the
     global passive callback replaced while the plant was open."""
+
+
+class MujocoFatalError(PlantError):
+    """MuJoCo stopped a step with a fatal error (``mju_error``, e.g. its stack exhausted by a
+    scene's small ``<size memory>``): the plant must be put in a state again (``set_state``)."""
+
+
+class PlantBusyError(PlantError):
+    """The plant is in use by another thread: one plant is stepped by one thread at a time."""
+
+
+#: the share of a model's MuJoCo memory (``narena``) a probe step may use for the native loop to
+#: step it (:meth:`MujocoPlant.native_unsafe`); the use of a constraint-free model is the same in
+#: every step, so this margin is against what the probe cannot see, not against growth
+NATIVE_MEMORY_FRACTION = 0.5
 
 
 class MujocoPlant:
@@ -148,6 +173,8 @@ class MujocoPlant:
         self._warnings = self.data.warning.number
         self.mujoco_messages: list[str] = []
         self._said: list[str] = []  # MuJoCo's messages not yet quoted in a PlantError
+        self._busy = threading.Lock()  # held by the thread in step/set_state/run_native/close
+        self._fatal = ""  # MuJoCo's words after a fatal error in a step, until set_state
         self._registration = passive.register(self.data, self._params, self._status)
         # what MuJoCo will call (a memoryview of its mjcb_passive pointer) and our address
         self._cb_word, self._cb_ours = passive.callback_word()
@@ -200,17 +227,27 @@ class MujocoPlant:
         """Set (p, q, v, ω) and the time; the actuators keep their controls."""
         if not isinstance(state, State):
             raise StateError(f"set_state takes a State, got {type(state).__name__}")
-        self._check_open()
-        qpos, qvel = mujoco_from_state(state)
-        self._qpos[:] = qpos
-        self._qvel[:] = qvel
-        self.data.time = float(time)
-        self._status[1] = 0.0
-        # MuJoCo reports a kind of warning only while its count is 0 and, after resetting the
-        # data, sets the count back to 1: a fresh state starts from 0, so a repeat is seen.
-        self._warnings[:] = 0
-        self._said.clear()
-        mujoco.mj_forward(self.model, self.data)
+        self._acquire()
+        try:
+            if self._registration.closed:
+                raise PlantError("the plant is closed")
+            qpos, qvel = mujoco_from_state(state)
+            if self._fatal:  # MuJoCo left a step midway: start from clean data, keeping the controls
+                ctrl = np.array(self._ctrl)
+                mujoco.mj_resetData(self.model, self.data)
+                self._ctrl[:] = ctrl
+                self._fatal = ""
+            self._qpos[:] = qpos
+            self._qvel[:] = qvel
+            self.data.time = float(time)
+            self._status[1] = 0.0
+            # MuJoCo reports a kind of warning only while its count is 0 and, after resetting the
+            # data, sets the count back to 1: a fresh state starts from 0, so a repeat is seen.
+            self._warnings[:] = 0
+            self._said.clear()
+            mujoco.mj_forward(self.model, self.data)
+        finally:
+            self._busy.release()
 
     def set_input(self, u1: float, u2) -> None:
         """Write u1 (N) and u2 (N m, body axes) to ``ctrl``; held until the next call."""
@@ -237,17 +274,25 @@ class MujocoPlant:
         of a bad acceleration, after which MuJoCo would silently reset the data), and, before
         stepping, if MuJoCo's passive callback is no longer ours.
         """
-        if self._registration.closed:
-            self._check_open()
-        if self._cb_word[0] != self._cb_ours:
-            self._callback_replaced()
-        if u1 is not None:
-            self.set_input(u1, u2)
-        before = int(self._warnings.sum())
-        t0 = self.data.time
-        mujoco.mj_step(self.model, self.data, nstep)
-        if self._status[1] != 0.0 or self._warnings.sum() != before:
-            self._raise_fault(t0)
+        if not self._busy.acquire(False):
+            self._in_use()
+        try:
+            if self._registration.closed or self._fatal:
+                self._check_open()
+            if self._cb_word[0] != self._cb_ours:
+                self._callback_replaced()
+            if u1 is not None:
+                self.set_input(u1, u2)
+            before = int(self._warnings.sum())
+            t0 = self.data.time
+            try:
+                mujoco.mj_step(self.model, self.data, nstep)
+            except mujoco.FatalError as exc:
+                self._fatal_error(t0, exc)
+            if self._status[1] != 0.0 or self._warnings.sum() != before:
+                self._raise_fault(t0)
+        finally:
+            self._busy.release()
 
     def native_handles(self) -> dict:
         """What a compiled loop (:mod:`uuv_mujoco.plant.native_loop`) needs to step this plant:
@@ -272,8 +317,71 @@ class MujocoPlant:
         """``kernel(*args)``: a compiled loop stepping this plant; MuJoCo's warnings raised meanwhile
         are this plant's, as in :meth:`step` (this is the Python frame that calls MuJoCo). The
         kernel checks the passive callback itself before each step (``native_handles()['cb_addr']``)."""
-        self._check_open()
-        return kernel(*args)
+        self._acquire()
+        try:
+            self._check_open()
+            return kernel(*args)
+        finally:
+            self._busy.release()
+
+    def native_unsafe(self) -> str:
+        """Why the native loop must not step this plant, or "" (it may).
+
+        The native loop calls MuJoCo's C ``mj_step`` directly, where a fatal MuJoCo error
+        (``mju_error``: its stack or arena exhausted) cannot be caught: MuJoCo ends the process.
+        (The binding catches it with ``setjmp``/``longjmp`` around each call, which compiled code
+        cannot do; a handler that returns would let MuJoCo go on in a broken state.) So the
+        native loop steps only a model whose memory per step cannot change with the state (no
+        contact can form: every geom has contype = conaffinity = 0 and there is no explicit pair;
+        no equality, limit, friction-loss or flex constraint), after a probe step through the
+        binding (:meth:`probe_step`) succeeded using at most :data:`NATIVE_MEMORY_FRACTION` of the
+        model's ``narena``. Otherwise the reason is returned and the run goes through the Python
+        loop, where the same error becomes a :class:`MujocoFatalError`.
+        """
+        m = self.model
+        varying = []
+        if m.npair > 0 or (m.ngeom > 1 and (np.any(m.geom_contype != 0) or np.any(m.geom_conaffinity != 0))):
+            varying.append("contacts")
+        if m.neq > 0:
+            varying.append("equality constraints")
+        if np.any(m.jnt_limited) or (m.ntendon > 0 and np.any(m.tendon_limited)):
+            varying.append("limits")
+        if np.any(m.dof_frictionloss > 0) or (m.ntendon > 0 and np.any(m.tendon_frictionloss > 0)):
+            varying.append("friction loss")
+        if m.nflex > 0:
+            varying.append("flexes")
+        if varying:
+            return (f"{self.path.name} can have {', '.join(varying)}, whose memory MuJoCo takes per step: "
+                    "a fatal MuJoCo error cannot be caught in the native loop")
+        try:
+            probe = self.probe_step()
+        except MujocoFatalError as exc:
+            return f"a probe step failed ({exc})"
+        used = int(probe.maxuse_stack) + int(probe.maxuse_arena)
+        if used > NATIVE_MEMORY_FRACTION * m.narena:
+            return (f"a step of {self.path.name} uses {used} of its {m.narena} bytes of MuJoCo memory, more than "
+                    f"{NATIVE_MEMORY_FRACTION:.0%} (<size memory> in the scene)")
+        return ""
+
+    def probe_step(self):
+        """One step of a copy of the data, through the binding (which catches MuJoCo's fatal
+        errors); raises :class:`MujocoFatalError` if MuJoCo fails it. The plant's own data is
+        not touched: ``data.maxuse_stack``/``maxuse_arena`` of the copy then tell what a step uses."""
+        self._acquire()
+        try:
+            self._check_open()
+            probe = copy.copy(self.data)
+            kept = len(self.mujoco_messages), len(self._said)
+            try:
+                mujoco.mj_step(self.model, probe)  # the callback ignores the copy: no hydrodynamics
+            except mujoco.FatalError as exc:
+                words = " ".join(str(exc).split())
+                raise MujocoFatalError(f"MuJoCo failed in the step from t = {self.data.time:.6g} s: {words}") from None
+            finally:  # a warning of the probe (no hydrodynamics) is not the plant's
+                del self.mujoco_messages[kept[0]:], self._said[kept[1]:]
+            return probe
+        finally:
+            self._busy.release()
 
     def raise_fault(self, t0: float):
         """The :class:`PlantError` :meth:`step` raises for a fault in the step from ``t0``."""
@@ -297,6 +405,20 @@ class MujocoPlant:
         self._warnings[:] = 0
         raise PlantError(f"simulation stopped in the step from t = {t0:.6g} s: " + "; ".join(parts))
 
+    def _fatal_error(self, t0: float, exc) -> None:
+        self._fatal = " ".join(str(exc).split())  # MuJoCo's words, on one line
+        said = ("; MuJoCo said: " + " | ".join(self._said)) if self._said else ""
+        self._said.clear()
+        raise MujocoFatalError(f"MuJoCo failed in the step from t = {t0:.6g} s: {self._fatal}{said}") from None
+
+    def _acquire(self) -> None:
+        if not self._busy.acquire(False):
+            self._in_use()
+
+    def _in_use(self):
+        raise PlantBusyError(f"plant {self.path.name!r} is being used by another thread: one MujocoPlant is stepped "
+                             "by one thread at a time (open one plant per thread)")
+
     def _callback_replaced(self):
         raise PlantError(
             f"the global passive callback was replaced by {passive.describe_current()} while this plant was open: "
@@ -314,10 +436,18 @@ class MujocoPlant:
     def _check_open(self):
         if self._registration.closed:
             raise PlantError("the plant is closed")
+        if self._fatal:
+            raise MujocoFatalError(f"MuJoCo failed in an earlier step ({self._fatal}): put the plant in a state "
+                                   "again (set_state) before stepping it")
 
     def close(self) -> None:
         """Leave the callback table; the last plant to close uninstalls the callback."""
-        self._registration.close()
+        if not self._busy.acquire(False):
+            self._in_use()
+        try:
+            self._registration.close()
+        finally:
+            self._busy.release()
 
     @property
     def closed(self) -> bool:
@@ -336,4 +466,5 @@ class MujocoPlant:
 
 
 # MuJoCo's warnings raised while these methods call into MuJoCo belong to the plant (``self``).
-mujoco_log.claim_calls_from(MujocoPlant.__init__, MujocoPlant.set_state, MujocoPlant.step, MujocoPlant.run_native)
+mujoco_log.claim_calls_from(MujocoPlant.__init__, MujocoPlant.set_state, MujocoPlant.step, MujocoPlant.run_native,
+                            MujocoPlant.probe_step)

@@ -68,16 +68,18 @@ def _call_step(typingctx, fn, m, d):
 
 
 @intrinsic
-def _call_law(typingctx, fn, t, ref, x, buf, u):
+def _call_law(typingctx, fn, t, ref, x, buf, nbuf, u):
     """The law's C function (:data:`uuv_mujoco.paper.native_abi.LAW_SIGNATURE`) by its address;
-    ``ref``, ``x``, ``buf``, ``u`` are addresses of float64 arrays."""
-    sig = types.void(types.int64, types.float64, types.int64, types.int64, types.int64, types.int64)
+    ``ref``, ``x``, ``buf``, ``u`` are addresses of float64 arrays, ``nbuf`` the buffer's length."""
+    sig = types.void(types.int64, types.float64, types.int64, types.int64, types.int64, types.int64, types.int64)
 
     def codegen(context, builder, signature, args):
         dp = ir.DoubleType().as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), dp, dp, dp, dp])
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), dp, dp, dp, i64, dp])
         f = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(f, [args[1]] + [builder.inttoptr(a, dp) for a in args[2:]])
+        ptrs = [builder.inttoptr(a, dp) for a in (args[2], args[3], args[4], args[6])]
+        builder.call(f, [args[1], ptrs[0], ptrs[1], ptrs[2], args[5], ptrs[3]])
         return context.get_dummy_value()
 
     return sig, codegen
@@ -114,6 +116,7 @@ def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, 
     xm_addr = xm.ctypes.data
     uk_addr = uk.ctypes.data
     buf_addr = law_buf.ctypes.data
+    nbuf = law_buf.size
     for k in range(k0, k1):
         tk = k * period if k < n else duration
         paper_state_into(qpos, qvel, xk)
@@ -133,9 +136,9 @@ def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, 
                 xm[i] += noise[i] * z[j, i]
             for i in range(6):
                 xm[7 + i] += noise[3 + i] * z[j, 3 + i]
-            _call_law(law_fn, tk, sample_addr, xm_addr, buf_addr, uk_addr)
+            _call_law(law_fn, tk, sample_addr, xm_addr, buf_addr, nbuf, uk_addr)
         else:
-            _call_law(law_fn, tk, sample_addr, xk_addr, buf_addr, uk_addr)
+            _call_law(law_fn, tk, sample_addr, xk_addr, buf_addr, nbuf, uk_addr)
         finite = np.isfinite(uk[0]) and np.isfinite(uk[1]) and np.isfinite(uk[2]) and np.isfinite(uk[3])
         if k % log_every == 0 or k == n or not finite:  # the final state is always logged
             t[row] = tk

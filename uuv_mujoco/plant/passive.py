@@ -18,8 +18,8 @@ to the water (v_r = v without a current). MuJoCo's rigid body then has m_RB v̇ 
 
 The callback is one global per process (``mujoco.set_mjcb_passive``). It is a native function
 (a numba ``cfunc``, cached on disk like the package's other kernels): Python is never entered
-during ``mj_step``. Plants register their ``mjData`` in a process-wide table; the callback
-finds the calling ``mjData`` there and does nothing for any other (so a foreign model stepped
+during ``mj_step``. Plants register their ``mjData`` in a process-wide table (it grows as
+plants open: no fixed cap); the callback finds the calling ``mjData`` there and does nothing for any other (so a foreign model stepped
 meanwhile is left as MuJoCo computes it). The cached code holds no address of this process:
 it reaches the table through an external symbol registered at import (``_table_ptr``).
 A non-finite state makes the callback add nothing and raise a flag, which
@@ -53,7 +53,6 @@ from . import mujoco_log
 
 __all__ = ["PassiveCallbackError", "Registration", "register", "N_PARAMS", "callback_word", "describe_current"]
 
-MAX_PLANTS = 64
 _COLS = ("data", "qpos", "qvel", "ctrl", "qfrc_passive", "qfrc_fluid", "params", "status")
 
 
@@ -106,22 +105,42 @@ _int_to_f64ptr = _int_to_ptr(types.float64)
 
 
 _NC = len(_COLS)
-# The table the native callback reads: one row per registered mjData (0 = free row).
-_TABLE = np.zeros((MAX_PLANTS, _NC), dtype=np.int64)
-_TABLE_ADDR = int(_TABLE.ctypes.data)
+#: rows of the first table; each growth doubles it (there is no fixed cap on open plants)
+FIRST_CAPACITY = 64
+
+
+def _new_table(capacity: int) -> np.ndarray:
+    """A table of ``capacity`` rows after a header row [capacity, rows in use (high-water mark)]."""
+    table = np.zeros((capacity + 1, _NC), dtype=np.int64)
+    table[0, 0] = capacity
+    return table
+
+
+# The table the native callback reads: row 0 its header, then one row per registered mjData
+# (0 = free row). The callback reaches it through one fixed word, _HEAD[0], holding the address
+# of the current table. A full table is replaced by one of twice the rows: the rows are copied,
+# the new table is published by one aligned 8-byte store into _HEAD[0], and the old tables are
+# kept alive for the life of the process (a callback on another thread may still be reading
+# one; their memory is at most that of the current table). A freed row is cleared in every
+# table, so a stale table never names a closed mjData. The callback reads the header of the
+# table it loaded, so it never reads beyond that table.
+_TABLES = [_new_table(FIRST_CAPACITY)]
+_TABLE = _TABLES[-1]
+_HEAD = np.zeros(1, dtype=np.int64)
+_HEAD[0] = _TABLE.ctypes.data
 
 # The callback is cached on disk (numba ``cache=True``: compiling it takes about a second), so
-# its code must not hold this process's table address. It reaches the table through an
+# its code must not hold this process's addresses. It reaches the head word through an
 # external symbol, which LLVM resolves when the code is linked into the process, compiled
 # afresh or loaded from the cache: the symbol is registered here, at import, before the
 # callback can be built. Its name carries the table's layout (frozen into the code).
-_TABLE_SYMBOL = f"uuv_mujoco_passive_table_{MAX_PLANTS}x{_NC}"
-llvm.add_symbol(_TABLE_SYMBOL, _TABLE_ADDR)
+_TABLE_SYMBOL = f"uuv_mujoco_passive_table_head_v2_{_NC}"
+llvm.add_symbol(_TABLE_SYMBOL, int(_HEAD.ctypes.data))
 
 
 @intrinsic
 def _table_ptr(typingctx):
-    """The address of the callback table: a declared external global, resolved per process."""
+    """The address of the head word: a declared external global, resolved per process."""
     sig = types.CPointer(types.int64)()
 
     def codegen(context, builder, signature, args):
@@ -133,6 +152,21 @@ def _table_ptr(typingctx):
         return builder.bitcast(gv, context.get_value_type(types.CPointer(types.int64)))
 
     return sig, codegen
+
+
+_int_to_i64ptr = _int_to_ptr(types.int64)
+
+
+def _grow() -> None:
+    """Replace the full table by one of twice the rows (under ``_lock``)."""
+    global _TABLE
+    old = _TABLE
+    new = _new_table(2 * int(old[0, 0]))
+    new[1:old.shape[0], :] = old[1:, :]
+    new[0, 1] = old[0, 1]
+    _TABLES.append(new)
+    _TABLE = new
+    _HEAD[0] = new.ctypes.data  # one aligned store: the callback sees the old table or the new
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -239,9 +273,12 @@ _SIGNATURE = types.void(types.voidptr, types.voidptr)
 def _mjcb_passive(m, d):
     """``mjcb_passive(m, d)``: compiled by :func:`_native` (a cached ``cfunc``), never run in Python."""
     daddr = _voidptr_to_int(d)
-    table = nb.carray(_table_ptr(), (MAX_PLANTS, _NC))
+    head = nb.carray(_table_ptr(), (1,))
+    base = _int_to_i64ptr(head[0])
+    used = nb.carray(base, (2,))[1]  # the header of the table loaded: rows in use
+    table = nb.carray(base, (used + 1, _NC))
     row = -1
-    for k in range(MAX_PLANTS):
+    for k in range(1, used + 1):
         if table[k, 0] == daddr:
             row = k
             break
@@ -350,7 +387,9 @@ class Registration:
         with _lock:
             if self.closed:
                 return
-            _TABLE[self.row, :] = 0
+            for table in _TABLES:  # every table: a stale one never names a closed mjData
+                if self.row < table.shape[0]:
+                    table[self.row, :] = 0
             self.closed = True
             _active -= 1
             if _active == 0:
@@ -398,15 +437,18 @@ def register(data: mujoco.MjData, params: np.ndarray, status: np.ndarray) -> Reg
         raise ValueError("status must be a float64 array of 2 entries")
     arrays = (data.qpos, data.qvel, data.ctrl, data.qfrc_passive, data.qfrc_fluid, params, status)
     with _lock:
-        free = np.flatnonzero(_TABLE[:, 0] == 0)
+        free = np.flatnonzero(_TABLE[1:, 0] == 0)
         if free.size == 0:
-            raise PassiveCallbackError(f"at most {MAX_PLANTS} plants can be open in one process")
-        row = int(free[0])
+            _grow()
+            free = np.flatnonzero(_TABLE[1:, 0] == 0)
+        row = int(free[0]) + 1
         if _active == 0:
             _install()
             mujoco_log.install()
         _TABLE[row, 1:] = [a.ctypes.data for a in arrays]
-        _TABLE[row, 0] = data._address  # written last: the row becomes live only when complete
+        _TABLE[row, 0] = data._address  # written before the row counts: it becomes live only when complete
+        if row > _TABLE[0, 1]:
+            _TABLE[0, 1] = row
         _active += 1
     return Registration(row, (data,) + arrays)
 
