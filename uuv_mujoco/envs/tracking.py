@@ -186,7 +186,7 @@ def _checked_action(action) -> np.ndarray:
         raise ValueError(f"TrackingEnv: an action is 4 real numbers (u1, u2x, u2y, u2z), got dtype {a.dtype} "
                          f"({action!r:.60})")
     if a.shape != (4,):
-        raise ValueError(f"TrackingEnv: an action has shape (4,) (u1, u2x, u2y, u2z), got shape {a.shape}")
+        raise ValueError(f"TrackingEnv: an action has 4 entries, shape (4,) (u1, u2x, u2y, u2z), got shape {a.shape}")
     return a.astype(np.float64)
 
 
