@@ -404,3 +404,37 @@ def test_a_refused_action_is_one_line_and_changes_nothing(mode, action, match):
         env.step(np.array([0.5, 0.1, -0.1, 0.2]))  # the episode goes on
     finally:
         env.close()
+
+
+# -- a study ------------------------------------------------------------------------------------------
+
+def _study(runs: int, duration: float):
+    from uuv_mujoco.study import load_study
+
+    st = load_study("uuv_mujoco/studies/robustness_ci.toml", runs=runs)
+    return dataclasses.replace(st, base=st.base.replace(duration=duration))
+
+
+def test_a_study_records_a_fatal_mujoco_error_as_a_failed_row_and_goes_on(tmp_path):
+    from uuv_mujoco.study import run_study
+
+    st = _study(runs=3, duration=0.2)
+    st = dataclasses.replace(st, base=_implicit(st.base, _small_memory_scene(tmp_path, "3K")))
+    rows = run_study(st, tmp_path / "out", workers=2)
+    assert [rows[i]["status"] for i in range(3)] == ["failed"] * 3, rows
+
+
+def test_the_study_caps_its_threads_by_memory(tmp_path, monkeypatch):
+    from uuv_mujoco import study
+
+    monkeypatch.setattr(study, "available_memory", lambda: 2 * study.RUN_MEMORY_BYTES - 1)
+    assert study.memory_workers() == 1
+    said = []
+    rows = study.run_study(_study(runs=3, duration=0.2), tmp_path, workers=2, notify=said.append)
+    assert len(rows) == 3 and said == ["2 workers requested, using 1 (%d cores, 3 runs to do, memory for 1)"
+                                       % study.available_cores()], said
+    monkeypatch.setattr(study, "available_memory", lambda: None)
+    assert study.memory_workers() is None  # unknown: the cores decide
+    monkeypatch.undo()
+    if Path("/proc/meminfo").exists():
+        assert study.available_memory() > 0

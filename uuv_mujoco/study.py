@@ -625,6 +625,40 @@ def available_cores() -> int:
     return os.cpu_count() or 1
 
 
+#: memory one run in flight takes (bytes), to cap the local workers by memory as well as by
+#: cores: an open MuJoCo plant measured 5.6 MB RSS (256 bluerov2_heavy plants in one process),
+#: a run's arrays and noise draws stay under 10 MB for an hour at 100 Hz, a recording's share is
+#: about 1.4 MB; rounded up
+RUN_MEMORY_BYTES = 32 << 20
+
+
+def available_memory() -> int | None:
+    """Bytes this process may still allocate: the smaller of the system's available memory
+    (``MemAvailable``) and the room under a cgroup v2 limit; None where neither can be read."""
+    found = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    found.append(int(line.split()[1]) * 1024)
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit != "max":
+            found.append(int(limit) - int(Path("/sys/fs/cgroup/memory.current").read_text()))
+    except (OSError, ValueError):
+        pass
+    return max(0, min(found)) if found else None
+
+
+def memory_workers() -> int | None:
+    """How many runs fit in :func:`available_memory` at :data:`RUN_MEMORY_BYTES` each (at least 1), or None."""
+    mem = available_memory()
+    return None if mem is None else max(1, mem // RUN_MEMORY_BYTES)
+
+
 #: where a study's rows run (:func:`run_study`)
 EXECUTORS = ("threads", "processes")
 
@@ -636,8 +670,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, dask_address:
     ``executor``: ``"threads"`` (the default: threads of this process; the native closed loop
     releases the GIL, so runs of the compiled laws step in parallel; a controller written in
     Python holds the GIL and gains nothing: use processes for it) or ``"processes"``.
-    ``workers``: local threads or processes (None: all cores); at most the cores and the runs
-    still to do. ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of
+    ``workers``: local threads or processes (None: all cores); at most the cores, the runs
+    still to do and the runs that fit in memory (:func:`memory_workers`). ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of
     ``workers`` processes. ``progress(done, runs)`` after each row; ``notify(message)`` says when
     the workers asked for were capped. Returns the rows by index: the same for every executor.
     """
@@ -653,10 +687,12 @@ def run_study(study: Study, out: Path, workers: int | None = None, dask_address:
         done = log.done
         todo = [i for i in range(study.tasks) if i not in done]
         local = dask_address is None or dask_address == "local"
-        n_workers = max(1, min(workers or cores, cores, len(todo)))
+        fit = memory_workers() if local else None
+        n_workers = max(1, min(workers or cores, cores, len(todo), fit or cores))
         if workers is not None and todo and local and n_workers < workers and notify is not None:
             notify(f"{workers} workers requested, using {n_workers} ({cores} cores, {len(todo)} "
-                   f"run{'s' if len(todo) != 1 else ''} to do)")
+                   f"run{'s' if len(todo) != 1 else ''} to do" + (f", memory for {fit}" if fit is not None else "")
+                   + ")")
 
         def keep(row):
             log.append(row)

@@ -9,7 +9,7 @@ same rows bit for bit: ``tests/test_native_loop.py``):
 3. sample p_d, ṗ_d, p̈_d, p⃛_d at t_k (:func:`~uuv_mujoco.paper.trajectory.sample_kernel`);
 4. add the sensor noise (drawn beforehand by the caller, from the scenario's seeded generator,
    in the order the Python loop draws it) and evaluate the law through its C function pointer
-   (:mod:`uuv_mujoco.paper.native_abi`);
+   (:mod:`uuv_mujoco.paper.native_abi`: its address checked beforehand, its buffer's length passed);
 5. log the row every ``log_every`` updates, at the last and at a non-finite input (then stop);
 6. keep the input peaks and the saturation counts;
 7. check that MuJoCo's passive callback is still ours, write ``ctrl`` and call MuJoCo's own
@@ -19,9 +19,12 @@ same rows bit for bit: ``tests/test_native_loop.py``):
 It runs with the GIL released (numba ``nogil``), so several runs on threads of one process step
 in parallel. MuJoCo's warnings still reach the plant that caused them: the binding's warning
 hook takes the GIL, and :meth:`MujocoPlant.run_native` is the Python frame calling MuJoCo.
-A MuJoCo *error* (``mju_error``: an internal failure such as an exhausted arena, which the
-vehicle scenes cannot reach) is not turned into a Python exception inside this loop; MuJoCo's
-own handler deals with it as in any program that calls MuJoCo from C.
+A MuJoCo *error* (``mju_error``: its stack or arena exhausted) cannot be caught inside this
+loop (the binding catches it with ``setjmp``/``longjmp`` around each of its calls; MuJoCo's own
+handler, which this loop would reach, ends the process). So the loop is given only models whose
+memory per step cannot change with the state and whose probe step through the binding fitted
+in half of their memory (:meth:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant.native_unsafe`); any
+other runs in the Python loop, where the error becomes a failed run with MuJoCo's words.
 
 Return codes (:data:`DONE` …): the chunk ran to k1 (or the run reached its final update), the
 state exploded at update k, the input was not finite at k, the step from t_k faulted, or the
