@@ -74,6 +74,8 @@ class PlantBusyError(PlantError):
 #: step it (:meth:`MujocoPlant.native_unsafe`); the use of a constraint-free model is the same in
 #: every step, so this margin is against what the probe cannot see, not against growth
 NATIVE_MEMORY_FRACTION = 0.5
+# MuJoCo memory (stack + arena peaks, bytes) of a probe step, by compiled model (native_unsafe)
+_PROBED: dict[tuple, int] = {}
 
 
 class MujocoPlant:
@@ -335,8 +337,9 @@ class MujocoPlant:
         contact can form: every geom has contype = conaffinity = 0 and there is no explicit pair;
         no equality, limit, friction-loss or flex constraint), after a probe step through the
         binding (:meth:`probe_step`) succeeded using at most :data:`NATIVE_MEMORY_FRACTION` of the
-        model's ``narena``. Otherwise the reason is returned and the run goes through the Python
-        loop, where the same error becomes a :class:`MujocoFatalError`.
+        model's ``narena`` (probed once per process for a model of the same file, variant,
+        integrator and sizes). Otherwise the reason is returned and the run goes through the
+        Python loop, where the same error becomes a :class:`MujocoFatalError`.
         """
         m = self.model
         varying = []
@@ -353,11 +356,16 @@ class MujocoPlant:
         if varying:
             return (f"{self.path.name} can have {', '.join(varying)}, whose memory MuJoCo takes per step: "
                     "a fatal MuJoCo error cannot be caught in the native loop")
-        try:
-            probe = self.probe_step()
-        except MujocoFatalError as exc:
-            return f"a probe step failed ({exc})"
-        used = int(probe.maxuse_stack) + int(probe.maxuse_arena)
+        # the same compiled model uses the same memory in every step: one probe per model and process
+        key = (str(self.path), self.variant, int(m.opt.integrator), int(m.nbuffer), int(m.narena), int(m.nv),
+               int(m.nbody), int(m.ngeom), int(m.nu), int(m.na), int(m.nsensordata))
+        used = _PROBED.get(key)
+        if used is None:
+            try:
+                probe = self.probe_step()
+            except MujocoFatalError as exc:
+                return f"a probe step failed ({exc})"
+            used = _PROBED[key] = int(probe.maxuse_stack) + int(probe.maxuse_arena)
         if used > NATIVE_MEMORY_FRACTION * m.narena:
             return (f"a step of {self.path.name} uses {used} of its {m.narena} bytes of MuJoCo memory, more than "
                     f"{NATIVE_MEMORY_FRACTION:.0%} (<size memory> in the scene)")
