@@ -249,6 +249,26 @@ def test_a_model_that_can_make_contacts_is_not_stepped_natively(tmp_path):
         assert "can have contacts" in plant.native_unsafe()
 
 
+def test_a_fatal_error_mid_run_keeps_the_rows_so_far(base, tmp_path):
+    """A hull that collides with the seabed, 3 KB of memory: the first contact (t = 0.46 s)
+    exhausts MuJoCo's stack. The law has a native form, but a model that can make contacts goes
+    through the Python loop, where the error is caught."""
+    from uuv_mujoco.paper.dynamics import State
+
+    scene = _small_memory_scene(tmp_path, "3K")
+    for f in (scene, scene.with_name("bluerov2_heavy.xml")):
+        f.write_text(f.read_text().replace('contype="0" conaffinity="0"', 'contype="1" conaffinity="1"'))
+    sc = base.replace(duration=4.0, vehicle=str(scene), initial=State(
+        np.array([0.0, 0.0, -9.6]), np.array([1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, -2.0]), np.zeros(3)))
+    hold = _Native((_needs_five, np.zeros(5), None))  # u = 0, natively and in Python
+    res = run(sc, controller=hold)
+    assert res.status == "failed" and res.message.startswith(
+        "MuJoCo failed in the step from t = 0.46 s: mj_stackAlloc: out of memory"), res.message
+    assert "ncon = 1" in res.message and len(res.t) == 47 and res.t[-1] == pytest.approx(0.46)
+    with pytest.raises(ValueError, match="can have contacts"):
+        run(sc, controller=hold, loop="native")
+
+
 def test_after_a_fatal_error_the_plant_steps_again_only_once_reset(tmp_path):
     with MujocoPlant(_small_memory_scene(tmp_path, "3K"), integrator="implicit") as plant:
         with pytest.raises(MujocoFatalError, match="mj_stackAlloc"):
