@@ -180,7 +180,12 @@ class MujocoPlant:
         self._registration = passive.register(self.data, self._params, self._status)
         # what MuJoCo will call (a memoryview of its mjcb_passive pointer) and our address
         self._cb_word, self._cb_ours = passive.callback_word()
-        mujoco.mj_forward(self.model, self.data)
+        try:
+            mujoco.mj_forward(self.model, self.data)
+        except mujoco.FatalError as exc:
+            self._registration.close()
+            raise MujocoFatalError(f"{self.path}: MuJoCo failed computing the initial state: "
+                                   f"{' '.join(str(exc).split())}") from None
 
     # -- set-up -----------------------------------------------------------------------------
     def _parameter_vector(self) -> np.ndarray:
@@ -247,7 +252,10 @@ class MujocoPlant:
             # data, sets the count back to 1: a fresh state starts from 0, so a repeat is seen.
             self._warnings[:] = 0
             self._said.clear()
-            mujoco.mj_forward(self.model, self.data)
+            try:
+                mujoco.mj_forward(self.model, self.data)
+            except mujoco.FatalError as exc:
+                self._fatal_error(float(time), exc, "computing the state at")
         finally:
             self._busy.release()
 
@@ -413,11 +421,11 @@ class MujocoPlant:
         self._warnings[:] = 0
         raise PlantError(f"simulation stopped in the step from t = {t0:.6g} s: " + "; ".join(parts))
 
-    def _fatal_error(self, t0: float, exc) -> None:
+    def _fatal_error(self, t0: float, exc, what: str = "the step from") -> None:
         self._fatal = " ".join(str(exc).split())  # MuJoCo's words, on one line
         said = ("; MuJoCo said: " + " | ".join(self._said)) if self._said else ""
         self._said.clear()
-        raise MujocoFatalError(f"MuJoCo failed in the step from t = {t0:.6g} s: {self._fatal}{said}") from None
+        raise MujocoFatalError(f"MuJoCo failed in {what} t = {t0:.6g} s: {self._fatal}{said}") from None
 
     def _acquire(self) -> None:
         if not self._busy.acquire(False):
