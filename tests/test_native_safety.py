@@ -318,6 +318,35 @@ def test_256_plants_open_at_once_each_with_its_hydrodynamics():
             p.close()
 
 
+def test_the_table_grows_while_runs_step_on_another_thread(base):
+    """Runs in the native loop (GIL released) on a thread while this thread opens enough plants
+    to grow the callback's table: every run finds its row throughout (the same rows as alone)."""
+    reference = run(base)
+    results, stop = [], threading.Event()
+
+    def runs():
+        while not stop.is_set():
+            results.append(run(base))
+
+    open_rows = int(np.count_nonzero(passive._TABLE[1:, 0]))
+    grow_by = int(passive._TABLE[0, 0]) - open_rows + 5  # more than the free rows: at least one growth
+    before = len(passive._TABLES)
+    thread = threading.Thread(target=runs)
+    plants = []
+    thread.start()
+    try:
+        for _ in range(grow_by):
+            plants.append(MujocoPlant())
+    finally:
+        stop.set()
+        thread.join()
+        for p in plants:
+            p.close()
+    assert len(passive._TABLES) > before and len(results) >= 2
+    for res in results:
+        assert res.completed and np.array_equal(res.x, reference.x) and np.array_equal(res.u2, reference.u2)
+
+
 def test_80_envs_in_a_vector_env():
     import gymnasium as gym
 
