@@ -9,7 +9,7 @@ same rows bit for bit: ``tests/test_native_loop.py``):
 3. sample p_d, ṗ_d, p̈_d, p⃛_d at t_k (:func:`~uuv_mujoco.paper.trajectory.sample_kernel`);
 4. add the sensor noise (drawn beforehand by the caller, from the scenario's seeded generator,
    in the order the Python loop draws it) and evaluate the law through its C function pointer
-   (:mod:`uuv_mujoco.paper.native_abi`);
+   (:mod:`uuv_mujoco.paper.native_abi`: its address checked beforehand, its buffer's length passed);
 5. log the row every ``log_every`` updates, at the last and at a non-finite input (then stop);
 6. keep the input peaks and the saturation counts;
 7. check that MuJoCo's passive callback is still ours, write ``ctrl`` and call MuJoCo's own
@@ -19,9 +19,12 @@ same rows bit for bit: ``tests/test_native_loop.py``):
 It runs with the GIL released (numba ``nogil``), so several runs on threads of one process step
 in parallel. MuJoCo's warnings still reach the plant that caused them: the binding's warning
 hook takes the GIL, and :meth:`MujocoPlant.run_native` is the Python frame calling MuJoCo.
-A MuJoCo *error* (``mju_error``: an internal failure such as an exhausted arena, which the
-vehicle scenes cannot reach) is not turned into a Python exception inside this loop; MuJoCo's
-own handler deals with it as in any program that calls MuJoCo from C.
+A MuJoCo *error* (``mju_error``: its stack or arena exhausted) cannot be caught inside this
+loop (the binding catches it with ``setjmp``/``longjmp`` around each of its calls; MuJoCo's own
+handler, which this loop would reach, ends the process). So the loop is given only models whose
+memory per step cannot change with the state and whose probe step through the binding fitted
+in half of their memory (:meth:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant.native_unsafe`); any
+other runs in the Python loop, where the error becomes a failed run with MuJoCo's words.
 
 Return codes (:data:`DONE` …): the chunk ran to k1 (or the run reached its final update), the
 state exploded at update k, the input was not finite at k, the step from t_k faulted, or the
@@ -68,16 +71,18 @@ def _call_step(typingctx, fn, m, d):
 
 
 @intrinsic
-def _call_law(typingctx, fn, t, ref, x, buf, u):
+def _call_law(typingctx, fn, t, ref, x, buf, nbuf, u):
     """The law's C function (:data:`uuv_mujoco.paper.native_abi.LAW_SIGNATURE`) by its address;
-    ``ref``, ``x``, ``buf``, ``u`` are addresses of float64 arrays."""
-    sig = types.void(types.int64, types.float64, types.int64, types.int64, types.int64, types.int64)
+    ``ref``, ``x``, ``buf``, ``u`` are addresses of float64 arrays, ``nbuf`` the buffer's length."""
+    sig = types.void(types.int64, types.float64, types.int64, types.int64, types.int64, types.int64, types.int64)
 
     def codegen(context, builder, signature, args):
         dp = ir.DoubleType().as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), dp, dp, dp, dp])
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), dp, dp, dp, i64, dp])
         f = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(f, [args[1]] + [builder.inttoptr(a, dp) for a in args[2:]])
+        ptrs = [builder.inttoptr(a, dp) for a in (args[2], args[3], args[4], args[6])]
+        builder.call(f, [args[1], ptrs[0], ptrs[1], ptrs[2], args[5], ptrs[3]])
         return context.get_dummy_value()
 
     return sig, codegen
@@ -114,6 +119,7 @@ def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, 
     xm_addr = xm.ctypes.data
     uk_addr = uk.ctypes.data
     buf_addr = law_buf.ctypes.data
+    nbuf = law_buf.size
     for k in range(k0, k1):
         tk = k * period if k < n else duration
         paper_state_into(qpos, qvel, xk)
@@ -133,9 +139,9 @@ def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, 
                 xm[i] += noise[i] * z[j, i]
             for i in range(6):
                 xm[7 + i] += noise[3 + i] * z[j, 3 + i]
-            _call_law(law_fn, tk, sample_addr, xm_addr, buf_addr, uk_addr)
+            _call_law(law_fn, tk, sample_addr, xm_addr, buf_addr, nbuf, uk_addr)
         else:
-            _call_law(law_fn, tk, sample_addr, xk_addr, buf_addr, uk_addr)
+            _call_law(law_fn, tk, sample_addr, xk_addr, buf_addr, nbuf, uk_addr)
         finite = np.isfinite(uk[0]) and np.isfinite(uk[1]) and np.isfinite(uk[2]) and np.isfinite(uk[3])
         if k % log_every == 0 or k == n or not finite:  # the final state is always logged
             t[row] = tk
