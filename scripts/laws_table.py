@@ -4,8 +4,10 @@
     python scripts/laws_table.py out/study-laws
 
 By worst estimate mismatch and by current, with and without the vehicle's limits: completion
-rate, median final ‖e_p‖ and median max ‖e_p‖ after settling of the completed runs, median peak
-|u1| and |u2| (every run), and the median fraction of updates with u2 saturated (limited runs).
+rate and tracking rate (``tracked``: within the settle band at the end and after settling), each
+with its 95 % Wilson interval (:func:`uuv_mujoco.stats.wilson_interval`), median final ‖e_p‖ and
+median max ‖e_p‖ after settling of the completed runs, median peak |u1| and |u2| (every run),
+and the median fraction of updates with u2 saturated (limited runs).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
+from uuv_mujoco.stats import wilson_interval
+
 MISMATCH = ((0.0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 4.0))
 CURRENT = ((0.0, 0.1), (0.1, 0.2), (0.2, 0.35), (0.35, 0.5))
 
@@ -25,11 +29,16 @@ def _median(values, fmt):
     return fmt.format(float(np.median(v))) if v else "—"
 
 
+def _rate(k: int, n: int) -> str:
+    lo, hi = wilson_interval(k, n)
+    return f"{100 * k / n:.0f} % [{100 * lo:.0f}-{100 * hi:.0f} %]"
+
+
 def table(rows: list[dict], key: str, bins, label: str) -> str:
     laws = list(dict.fromkeys(r["controller"] for r in rows))
     limits = list(dict.fromkeys(r["limits"] for r in rows))
-    out = [f"| {label} | law | limits | runs | completed | final ‖e_p‖ | max ‖e_p‖ after settling | peak \\|u1\\| | "
-           "peak \\|u2\\| | u2 saturated |", "|---|---|---|---|---|---|---|---|---|---|"]
+    out = [f"| {label} | law | limits | runs | completed | tracked | final ‖e_p‖ | max ‖e_p‖ after settling | "
+           "peak \\|u1\\| | peak \\|u2\\| | u2 saturated |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for lo, hi in bins:
         for law in laws:
             for lim in limits:
@@ -39,7 +48,8 @@ def table(rows: list[dict], key: str, bins, label: str) -> str:
                     continue
                 done = [r for r in sel if r["status"] == "completed"]
                 out.append(
-                    f"| {lo:g}-{hi:g} | {law} | {lim} | {len(sel)} | {100 * len(done) / len(sel):.0f} % | "
+                    f"| {lo:g}-{hi:g} | {law} | {lim} | {len(sel)} | {_rate(len(done), len(sel))} | "
+                    f"{_rate(sum(bool(r['tracked']) for r in sel), len(sel))} | "
                     f"{_median([r['final_position_error_m'] for r in done], '{:.3g} m')} | "
                     f"{_median([r['max_position_error_after_settling_m'] for r in done], '{:.3g} m')} | "
                     f"{_median([r['peak_u1_N'] for r in sel], '{:.3g} N')} | "

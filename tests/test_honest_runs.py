@@ -235,3 +235,113 @@ def test_a_step_count_beyond_floating_point_is_refused_not_a_traceback(tmp_path,
     assert "inf MuJoCo steps" in err and "internal error" not in err, err
     with pytest.raises(ScenarioError, match="logged rows"):
         DEFAULT.replace(duration=1e300, log_period=1e-300, plant=dataclasses.replace(DEFAULT.plant, kind="analytic"))
+
+
+# -- verdicts that say what happened: status (integration) beside tracked -----------------------
+
+class _FailsAt:
+    """The scenario's own law up to ``t_fail``, then a ZeroDivisionError: a run that stops half-way
+    while still inside the settle band (the case that used to report a settling time of 0 s)."""
+
+    name = "paper law failing half-way"
+
+    def __init__(self, sc, t_fail):
+        self.inner, self.t_fail = sc.make_controller(um.load_vehicle(sc.vehicle)), t_fail
+
+    def evaluate(self, t, ref, p, q, v, w):
+        if t >= self.t_fail:
+            raise ZeroDivisionError("the law divided by zero")
+        return self.inner.evaluate(t, ref, p, q, v, w)
+
+
+#: 6 s of default, stopped at 3.08 s: ‖e_p‖ stayed within default's band (0.1 m) up to then
+#: (0.0907 m at the stop, measured), so a verdict from the rows alone would call it settled at t = 0
+HALF_WAY = DEFAULT.replace(duration=6.0)
+STOP_S = 3.08
+
+
+def test_a_run_that_stopped_half_way_has_no_settling_metrics_and_says_where_it_stopped():
+    res = um.run(HALF_WAY, controller=_FailsAt(HALF_WAY, STOP_S))
+    s = res.summary()
+    assert s["status"] == "diverged" and s["sim_time_s"] == pytest.approx(STOP_S)
+    assert res.position_error.max() <= HALF_WAY.settle_band_m  # inside the band all the way to the stop
+    assert res.settling() == (None, None) and res.tracked is False and s["tracked"] is False
+    for key in ("settling_time_s", "max_position_error_after_settling_m", "final_position_error_m",
+                "max_position_error_m", "final_position_m", "final_distance_to_target_m"):
+        assert s[key] is None, key
+    assert s["stopped_at_s"] == pytest.approx(STOP_S) and s["stopped_at_s"] == res.t[-1]
+    assert s["position_error_at_stop_m"] == float(res.position_error[-1]) > 0.0
+
+
+def test_a_completed_run_that_tracked_says_so_and_one_that_never_settled_does_not():
+    good = um.run(DEFAULT.replace(duration=40.0))
+    s = good.summary()
+    band = DEFAULT.settle_band_m
+    assert s["status"] == "completed" and s["tracked"] is True and good.tracked is True
+    assert s["final_position_error_m"] <= band and s["max_position_error_after_settling_m"] <= band
+    assert s["position_error_at_stop_m"] is None and s["stopped_at_s"] is None
+    # the same run judged with a band tighter than its final error: completed, not tracked
+    tight = DEFAULT.replace(duration=40.0, settle_band_m=0.5 * s["final_position_error_m"])
+    t = um.run(tight).summary()
+    assert t["status"] == "completed" and t["tracked"] is False and t["settling_time_s"] is None
+
+
+@pytest.mark.parametrize("completed, final, after, expected", [
+    (True, 0.05, 0.08, True), (True, 0.1, 0.1, True),  # the band's edge is inside (≤), as in settling()
+    (True, 0.05, None, False),  # never settled
+    (True, 0.11, 0.05, False), (True, 0.05, 0.11, False),
+    (False, 0.05, 0.05, False),  # stopped early: whatever its error was
+    (True, None, None, False),
+])
+def test_tracked_is_completed_and_within_the_band_at_the_end_and_after_settling(completed, final, after, expected):
+    from uuv_mujoco.results import tracked
+
+    assert tracked(completed, final, after, 0.1) is expected
+
+
+def test_the_study_row_and_table_of_a_run_that_stopped_half_way(tmp_path, monkeypatch):
+    import pyarrow.parquet as pq
+
+    from uuv_mujoco import study as study_mod
+
+    st = dataclasses.replace(study_mod.load_study("robustness_ci", runs=1), draw={})
+    st = dataclasses.replace(st, base=st.base.replace(duration=6.0))
+    monkeypatch.setattr(study_mod, "_variant_controller", lambda name, sc: _FailsAt(sc, STOP_S))
+    row = study_mod.run_row(st, 0)
+    assert row["status"] == "diverged" and row["tracked"] is False
+    assert row["settling_time_s"] is None and row["max_position_error_after_settling_m"] is None
+    assert row["final_position_error_m"] is None and row["position_error_at_stop_m"] > 0.0
+    study_mod.write_table([row], tmp_path)
+    back = pq.read_table(tmp_path / "study.parquet").to_pylist()[0]
+    assert back["tracked"] is False and back["settling_time_s"] is None
+    head, line = (tmp_path / "study.csv").read_text().splitlines()
+    cells = dict(zip(head.split(","), line.split(",")))
+    assert cells["tracked"] == "False" and cells["settling_time_s"] == "" and cells["status"] == "diverged"
+
+
+def test_summary_json_of_a_run_that_stopped_half_way(tmp_path, capsys):
+    """Through the command: a python controller stopping at 3.08 s, its summary.json and its lines."""
+    (tmp_path / "fails_half_way.py").write_text(
+        "def make(vehicle, scenario):\n"
+        "    from uuv_mujoco.laws.nominal import make_nominal\n"
+        "    inner = make_nominal(vehicle, __import__('uuv_mujoco').load_scenario('default'))\n"
+        "    class Fails:\n"
+        "        name = 'nominal law failing half-way'\n"
+        "        def evaluate(self, t, ref, p, q, v, w):\n"
+        f"            if t >= {STOP_S}:\n"
+        "                raise ZeroDivisionError('the law divided by zero')\n"
+        "            return inner.evaluate(t, ref, p, q, v, w)\n"
+        "    return Fails()\n")
+    head, rest = BASE_TEXT.split("[controller]", 1)
+    text = head + '[controller]\nkind = "python"\nobject = "fails_half_way:make"\n\n[trajectory]' + \
+        rest.split("[trajectory]", 1)[1]
+    path = tmp_path / "half.toml"
+    path.write_text(text.replace("duration = 60.0", "duration = 6.0"))
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--no-record", "--out", str(out)]) == 1
+    printed = capsys.readouterr().out
+    assert "tracked: no" in printed and "where it stopped" in printed and "t = 3.08 s" in printed, printed
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "diverged" and s["tracked"] is False and s["stopped_at_s"] == pytest.approx(STOP_S)
+    assert s["settling_time_s"] is None and s["final_position_error_m"] is None
+    assert s["position_error_at_stop_m"] is not None

@@ -30,14 +30,25 @@ def test_reduced_robustness_study_completes_with_its_table_and_figures(tmp_path,
     assert mism.max() > 3.0 and mism.min() < 0.2 and cur.max() > 0.45  # the ranges are covered
     statuses = {r["status"] for r in table}
     assert statuses <= {"completed", "diverged", "integration failed"} and "completed" in statuses
+    band = load_study(CI_STUDY).base.settle_band_m
     for r in table:
         if r["status"] == "completed":
             assert r["final_position_error_m"] is not None and r["assumptions_hold"]  # box bounds: (14), (29)
+            assert r["tracked"] is (r["final_position_error_m"] <= band and r["settling_time_s"] is not None
+                                    and r["max_position_error_after_settling_m"] <= band), r
+        else:  # a run that stopped: not tracked, no final or settling metric, its error where it stopped
+            assert r["tracked"] is False and r["final_position_error_m"] is None and r["settling_time_s"] is None
+            assert r["max_position_error_after_settling_m"] is None and r["position_error_at_stop_m"] is not None
     csv_lines = (tmp_path / "study.csv").read_text().splitlines()
     assert len(csv_lines) == 201 and csv_lines[0].split(",") == list(COLUMNS)
     for name in ("study_mismatch.png", "study_current.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
-    assert "completed:" in capsys.readouterr().out
+    from uuv_mujoco.stats import rate_text
+
+    out = capsys.readouterr().out
+    done, tracked = sum(r["status"] == "completed" for r in table), sum(r["tracked"] for r in table)
+    assert "completed:" in out
+    assert f"completed {rate_text(done, 200)}, tracked {rate_text(tracked, 200)} (95 % Wilson intervals" in out, out
 
 
 def test_threads_processes_dask_and_one_worker_give_identical_tables(tmp_path):

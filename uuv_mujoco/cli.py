@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__  # the installed distribution's (importlib.metadata)
 from .atomic import atomic_path
 from .outputs import RUN_OUTPUTS, claim, default_folder, dumps
 from .plant.model_file import DEFAULT_VEHICLE, VEHICLES
@@ -226,11 +227,13 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
                   f"|u2| up to {_fmt(s['start_u2_Nm'], ' N m')} and an angular velocity of "
                   f"{_fmt(s['start_demanded_w_radps'], ' rad/s')};")
         print(f"  simulated {s['sim_time_s']:.6g} s before it stopped; inputs applied up to then: "
-              f"peak |u1| {_fmt(s['peak_u1_N'], ' N')}, peak |u2| {_fmt(s['peak_u2_Nm'], ' N m')}")
-        print("  no tracking result is reported for a run that did not finish")
+              f"peak |u1| {_fmt(s['peak_u1_N'], ' N')}, peak |u2| {_fmt(s['peak_u2_Nm'], ' N m')}; ‖e_p‖ where it "
+              f"stopped {_fmt(s['position_error_at_stop_m'], ' m')} (t = {_fmt(s['stopped_at_s'], ' s', '.6g')})")
+        print("  tracked: no; no final or settling result is reported for a run that did not finish")
         _print_outputs(outputs)
         return 1
     rows = [
+        (f"tracked (within {s['settle_band_m']:g} m at the end and after settling)", "yes" if s["tracked"] else "no"),
         ("final position error", _fmt(s["final_position_error_m"], " m")),
         ("max position error", _fmt(s["max_position_error_m"], " m")),
         (f"settling time (band {s['settle_band_m']:g} m)", _fmt(s["settling_time_s"], " s")),
@@ -366,12 +369,17 @@ def _study_into(out, args, st, run_study, study_figures, collections) -> int:
     wall = time.perf_counter() - t0
     if len(st.variants) > 1:
         return _print_comparison(out, st, rows, wall)
+    from .stats import rate_text
+
     figs = study_figures(rows, out, f"{st.name}: {st.runs} runs around {st.base.name}")
     counts = collections.Counter(r["status"] for r in rows)
     done = [r for r in rows if r["status"] == "completed"]
     print(f"study {st.name}: {st.runs} runs of {st.base.name} ({st.base.duration:g} s, "
           f"{st.base.plant.timestep * 1e3:g} ms), {wall:.1f} s wall")
     print("  " + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
+    tracked = sum(bool(r["tracked"]) for r in rows)
+    print(f"  completed {rate_text(len(done), len(rows))}, tracked {rate_text(tracked, len(rows))} (95 % Wilson "
+          f"intervals; tracked: within the settle band {st.base.settle_band_m:g} m at the end and after settling)")
     if done:
         e = sorted(r["final_position_error_m"] for r in done)
         verdict = (f"assumptions held in {sum(r['assumptions_hold'] for r in done)}, bound in "
@@ -387,16 +395,21 @@ def _print_comparison(out, st, rows, wall) -> int:
     """A study of several laws: one line per (law, limits) with what every row of it did."""
     from uuv_mujoco_viz.figures import comparison_figures
 
+    from .stats import rate_text
+
     figs = comparison_figures(rows, out, f"{st.name}: {st.runs} draws around {st.base.name}, each under every law")
     print(f"study {st.name}: {st.runs} draws of {st.base.name} ({st.base.duration:g} s, "
-          f"{st.base.plant.timestep * 1e3:g} ms) under {len(st.variants)} variants (laws × limits), {wall:.1f} s wall")
+          f"{st.base.plant.timestep * 1e3:g} ms) under {len(st.variants)} variants (laws × limits), {wall:.1f} s "
+          f"wall; 95 % Wilson intervals; tracked: within the settle band {st.base.settle_band_m:g} m at the end and "
+          "after settling")
     for name, lim in st.variants:
         rs = [r for r in rows if r["controller"] == name and r["limits"] == lim]
         done = [r for r in rs if r["status"] == "completed"]
+        tracked = sum(bool(r["tracked"]) for r in rs)
         e = sorted(r["final_position_error_m"] for r in done)
         u2 = sorted(r["peak_u2_Nm"] for r in rs if r["peak_u2_Nm"] is not None)
         label = f"{name}" + (f", limits {lim}" if lim else "")
-        print(f"  {label:<28} completed {len(done)}/{len(rs)}"
+        print(f"  {label:<28} completed {rate_text(len(done), len(rs))}, tracked {rate_text(tracked, len(rs))}"
               + (f"; final ‖e_p‖ median {e[len(e) // 2]:.3g} m" if e else "")
               + (f"; peak |u2| median {u2[len(u2) // 2]:.3g} N m" if u2 else ""))
     for f in [out / "study.parquet", out / "study.csv", *figs]:
@@ -415,6 +428,8 @@ def _cmd_list(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uuv-mujoco", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"uuv-mujoco {__version__}",
+                        help="print the installed package's version and exit")
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("compare", help="the MuJoCo plant against the analytic model under open-loop input")
     c.add_argument("--vehicle", default=DEFAULT_VEHICLE, help=f"one of {', '.join(VEHICLES)}, or a scene .xml")

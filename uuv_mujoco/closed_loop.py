@@ -115,8 +115,10 @@ class RunResult:
         return run_columns(self)
 
     def table(self):
-        """The run's rows as a ``pyarrow.Table`` (:func:`uuv_mujoco.results.run_table`);
-        ``res.table().to_pandas()`` gives a pandas DataFrame."""
+        """The run's rows as a ``pyarrow.Table`` (:func:`uuv_mujoco.results.run_table`).
+
+        ``res.table().to_pandas()`` gives a pandas DataFrame, if pandas is installed: it is not a
+        dependency of uuv-mujoco (``pip install pandas``)."""
         from .results import run_table
 
         return run_table(self)
@@ -132,17 +134,37 @@ class RunResult:
 
     def settling(self) -> tuple[float | None, float | None]:
         """(settling time, max ‖e_p‖ after it): the earliest time from which ‖e_p‖ stays within
-        the scenario's band to the end of the run; (None, None) if the run ends outside it."""
+        the scenario's band to the end of the run; (None, None) if the run ends outside it, or
+        did not complete (it did not reach the end, so nothing is known of "from then on")."""
         e = self.position_error
-        if len(e) == 0 or e[-1] > self.scenario.settle_band_m:
+        if not self.completed or len(e) == 0 or e[-1] > self.scenario.settle_band_m:
             return None, None
         outside = np.nonzero(e > self.scenario.settle_band_m)[0]
         k = 0 if len(outside) == 0 else int(outside[-1]) + 1
         return float(self.t[k]), float(e[k:].max())
 
+    @property
+    def tracked(self) -> bool:
+        """Completed, and both the final ‖e_p‖ and the max ‖e_p‖ after settling within the settle
+        band (:func:`uuv_mujoco.results.tracked`)."""
+        from .results import tracked
+
+        _, emax = self.settling()
+        e = self.position_error
+        return tracked(self.completed, float(e[-1]) if len(e) else None, emax, self.scenario.settle_band_m)
+
     def summary(self) -> dict:
+        """The run in numbers (``summary.json``). ``status`` says whether the closed loop could be
+        integrated to the end; ``tracked`` (:attr:`tracked`) whether it also tracked p_d. The
+        final and settling metrics are those of a completed run, and None for one that stopped
+        early, which reports instead ``position_error_at_stop_m``: ‖e_p‖ at its last logged
+        state, at ``stopped_at_s``."""
+        from .results import tracked
+
         e = self.position_error
         ts, emax = self.settling()
+        done = self.completed and len(e) > 0
+        stopped = not self.completed and len(e) > 0
         mon = self.mon
         sc = self.scenario
         final_pd = sc.trajectory.sample(sc.duration)[0]
@@ -154,17 +176,20 @@ class RunResult:
             "controller": self.controller,
             "law": self.law,
             "status": self.status,
+            "tracked": tracked(self.completed, float(e[-1]) if done else None, emax, sc.settle_band_m),
             "message": self.message,
             "timestep_s": None if self.plant == "analytic" else sc.plant.timestep,
             "control_period_s": None if self.plant == "analytic" else sc.plant.control_period,
             "integrator": sc.plant.method if self.plant == "analytic" else sc.plant.integrator,
-            "final_position_error_m": float(e[-1]) if len(e) else None,
-            "max_position_error_m": float(e.max()) if len(e) else None,
+            "final_position_error_m": float(e[-1]) if done else None,
+            "max_position_error_m": float(e.max()) if done else None,
             "max_position_error_after_settling_m": emax,
             "settling_time_s": ts,
             "settle_band_m": sc.settle_band_m,
-            "final_position_m": self.x[-1, 0:3].tolist() if len(e) else None,
-            "final_distance_to_target_m": float(np.linalg.norm(self.x[-1, 0:3] - final_pd)) if len(e) else None,
+            "final_position_m": self.x[-1, 0:3].tolist() if done else None,
+            "final_distance_to_target_m": float(np.linalg.norm(self.x[-1, 0:3] - final_pd)) if done else None,
+            "position_error_at_stop_m": float(e[-1]) if stopped else None,
+            "stopped_at_s": float(self.t[-1]) if stopped else None,
             "theorem1": "applicable" if self.paper_law else NOT_APPLICABLE,
             "bound_holds": None if not self.paper_law else bool(
                 self.completed and mon and np.all(mon["margin_bound"] >= 0.0)),

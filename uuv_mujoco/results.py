@@ -29,7 +29,7 @@ import numpy as np
 
 from .paper.kinematics import to_body
 
-__all__ = ["SERIES", "run_columns", "run_table", "columns_table"]
+__all__ = ["SERIES", "run_columns", "run_table", "columns_table", "tracked"]
 
 #: the recording's time-series entities and the names of their scalars
 SERIES = {
@@ -40,6 +40,20 @@ SERIES = {
     "lyapunov": ("V", "bound"),
     "margins": ("rho1_N", "rho2_Nm", "eq40_per_s", "bound"),
 }
+
+
+def tracked(completed: bool, final_error_m: float | None, max_after_settling_m: float | None,
+            settle_band_m: float) -> bool:
+    """Whether a run tracked p_d: it **completed** (simulated its whole duration) and both its
+    final ‖e_p‖ and its max ‖e_p‖ after settling are within the scenario's settle band (m).
+
+    This is the verdict of the run summary's ``tracked``, the study table's ``tracked`` column
+    and the counts the command line prints; ``status`` says only whether the closed loop could
+    be integrated. A run that never settled (no settling time: its max after settling is None),
+    ended outside the band, or stopped early did not track, whatever its error where it stopped.
+    """
+    return bool(completed and final_error_m is not None and max_after_settling_m is not None
+                and final_error_m <= settle_band_m and max_after_settling_m <= settle_band_m)
 
 
 def series_columns(entity: str, values: np.ndarray) -> dict[str, np.ndarray]:

@@ -31,6 +31,11 @@ less uncertainty gets tighter bounds, as its designer would choose. Rows are ind
 index, so a row is the same whichever executor ran it and in which order. At the end the table
 is written as ``study.parquet`` and ``study.csv``.
 
+Each row carries its run's verdicts as the run summary gives them: ``status`` (could the closed
+loop be integrated to the end), ``tracked`` (completed and within the settle band at the end and
+after settling: :func:`uuv_mujoco.results.tracked`), the final and settling metrics (None for a
+run that stopped early) and, for such a run, ``position_error_at_stop_m``.
+
 The row log, ``rows.jsonl`` in the output folder, is what makes a study resumable:
 
 - Its first line records what the rows depend on (:meth:`Study.fingerprint_parts`): the study
@@ -97,12 +102,12 @@ _DRAW_KEYS = ("estimate_fraction", "current_mps", "initial_offset_m", "u1_limit_
 
 #: the table's columns, in order
 COLUMNS = (
-    "run", "draw", "controller", "limits", "seed", "status",
+    "run", "draw", "controller", "limits", "seed", "status", "tracked",
     "estimate_fraction_min", "estimate_fraction_max", "mismatch_max", "current_mps", "current_dir_rad",
     "initial_offset_m", "u1_limit_N", "u2_limit_Nm", "noise_p_m", "noise_v_mps", "noise_w_radps",
     "final_position_error_m", "max_position_error_m", "max_position_error_after_settling_m", "settling_time_s",
     "peak_u1_N", "peak_u2_Nm", "saturation_u1", "saturation_u2", "bound_holds", "assumptions_hold",
-    "sim_time_s",
+    "sim_time_s", "position_error_at_stop_m",
 )
 
 
@@ -471,16 +476,17 @@ def run_row(study: Study, j: int, progress=None) -> dict:
     row.update(run=j, draw=i, controller=name or res.controller, limits=lim)
     s = res.summary()
     sat = s["saturation_fraction"]
-    row.update(
-        status=s["status"],
-        final_position_error_m=s["final_position_error_m"] if res.completed else None,
-        max_position_error_m=s["max_position_error_m"] if res.completed else None,
+    row.update(  # the summary's verdicts: tracked, and final and settling metrics None for a run that stopped
+        status=s["status"], tracked=s["tracked"],
+        final_position_error_m=s["final_position_error_m"],
+        max_position_error_m=s["max_position_error_m"],
         max_position_error_after_settling_m=s["max_position_error_after_settling_m"],
         settling_time_s=s["settling_time_s"],
         peak_u1_N=s["peak_u1_N"], peak_u2_Nm=s["peak_u2_Nm"],
         saturation_u1=None if sat is None else sat[0],
         saturation_u2=None if sat is None else max(sat[1:]),
         bound_holds=s["bound_holds"], assumptions_hold=s["assumptions_hold"], sim_time_s=s["sim_time_s"],
+        position_error_at_stop_m=s["position_error_at_stop_m"],
     )
     return {k: row.get(k) for k in COLUMNS}
 
@@ -790,7 +796,11 @@ def _watch_parent() -> None:
 
 def _run_dask(study, todo, address, n_workers, keep):
     """A Dask cluster, with the same window as the local pool (``client.submit`` as runs finish)."""
-    from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError as exc:  # the optional extra is not installed
+        raise ImportError(f"a study on a Dask cluster needs dask.distributed ({exc}): "
+                          "pip install 'uuv-mujoco[study]'") from exc
 
     cluster = None
     if address == "local":
