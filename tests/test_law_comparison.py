@@ -3,6 +3,9 @@ draw, without and with the vehicle's limits; the reduced form CI runs (`laws_ci`
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import pyarrow.parquet as pq
 import pytest
 
@@ -16,12 +19,14 @@ LAWS = ("paper", "nominal", "geometric")
 @pytest.fixture(scope="module")
 def table(tmp_path_factory):
     out = tmp_path_factory.mktemp("laws_ci")
-    assert main(["study", "laws_ci", "--out", str(out), "--workers", "2"]) == 0
-    return pq.read_table(out / "study.parquet").to_pylist(), out
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["study", "laws_ci", "--out", str(out), "--workers", "2"]) == 0
+    return pq.read_table(out / "study.parquet").to_pylist(), out, printed.getvalue()
 
 
 def test_every_draw_is_run_under_every_law_and_limit_with_the_same_draw(table):
-    rows, out = table
+    rows, out, _ = table
     st = load_study("laws_ci")
     assert len(rows) == st.runs * 6 == st.tasks and list(rows[0]) == list(COLUMNS)
     for i in range(st.runs):
@@ -37,7 +42,7 @@ def test_every_draw_is_run_under_every_law_and_limit_with_the_same_draw(table):
 
 
 def test_only_the_papers_law_gets_theorem1_verdicts_and_limits_bind(table):
-    rows, _ = table
+    rows, _, _ = table
     lim = vehicle_limits("bluerov2_heavy")
     for r in rows:
         if r["controller"] != "paper":
@@ -59,3 +64,52 @@ def test_bad_comparison_entries_are_refused(tmp_path):
         f.write_text(base + line + "\n")
         with pytest.raises(StudyError, match=words):
             load_study(f)
+
+
+def _variant_lines(out: str, st) -> dict:
+    """The comparison's line of each (law, limits), by its label."""
+    lines = {}
+    for name, lim in st.variants:
+        label = f"{name}" + (f", limits {lim}" if lim else "")
+        found = [line for line in out.splitlines() if line.strip().startswith(label + " ")]
+        assert len(found) == 1, (label, out)
+        lines[(name, lim)] = found[0]
+    return lines
+
+
+def _check_comparison(out: str, folder, st) -> None:
+    """Each variant's line counts its completed and tracked runs, with their Wilson intervals, as
+    the table has them; a tracked run completed, and it is within the band at the end and after
+    settling."""
+    from uuv_mujoco.stats import rate_text
+
+    rows = pq.read_table(folder / "study.parquet").to_pylist()
+    band = st.base.settle_band_m
+    for (name, lim), line in _variant_lines(out, st).items():
+        rs = [r for r in rows if r["controller"] == name and r["limits"] == lim]
+        done = sum(r["status"] == "completed" for r in rs)
+        tracked = sum(r["tracked"] for r in rs)
+        assert f"completed {rate_text(done, len(rs))}, tracked {rate_text(tracked, len(rs))}" in line, line
+    for r in rows:
+        assert isinstance(r["tracked"], bool), r
+        if r["tracked"]:
+            assert r["status"] == "completed" and r["final_position_error_m"] <= band, r
+            assert r["max_position_error_after_settling_m"] <= band, r
+        if r["status"] != "completed":
+            assert r["settling_time_s"] is None and r["final_position_error_m"] is None, r
+            assert r["position_error_at_stop_m"] is not None, r
+    assert "95 % Wilson intervals" in out
+
+
+def test_the_comparison_counts_tracked_runs_beside_completed_ones(table):
+    _, out, printed = table
+    _check_comparison(printed, out, load_study("laws_ci"))
+
+
+@pytest.mark.slow
+def test_the_full_comparison_of_200_draws(tmp_path, capsys):
+    """The built-in ``laws`` study whole: 200 draws × 3 laws × 2 limits (1200 runs of 40 s)."""
+    st = load_study("laws")
+    assert st.runs == 200 and st.tasks == 1200
+    assert main(["study", "laws", "--out", str(tmp_path)]) == 0
+    _check_comparison(capsys.readouterr().out, tmp_path, st)
