@@ -2,9 +2,10 @@
 
 What it shows: ``um.run(sc, sink=recorder)`` with a ``RunRecorder`` writes the run into
 ``DIR/run.rrd`` as it goes (what ``uuv-mujoco run SCENARIO --out DIR`` does, without the
-figures); ``recording_table(path)`` reads the file back as a ``pyarrow.Table`` whose columns
-have the names of ``res.table()`` (``time_s``, ``position_m/x``, ``e_p_body_m/norm``, ``u1_N``,
-…); the recording's metadata (scenario, controller, gains) is the table's schema metadata.
+figures); ``recording_table(path)`` reads the file back as a ``pyarrow.Table`` with exactly the columns
+of ``res.table()`` (``time_s``, ``position_m/x``, ``e_p_body_m/norm``, ``v_body_mps/x``,
+``u1_N``, …); the recording's metadata (scenario, controller, gains) is the table's schema
+metadata (as str: ``table_metadata(table)``).
 The script checks that the table's last ``e_p_body_m/norm`` is the run's final position error
 and that the table holds the run's rows. Run it with::
 
@@ -30,6 +31,7 @@ from uuv_mujoco_viz.recording import RunRecorder, recording_table
 
 import uuv_mujoco as um
 from uuv_mujoco.plant.model_file import hull_semi_axes  # not in the top-level um namespace
+from uuv_mujoco.results import table_metadata
 
 
 def record(sc, path: Path):
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
     names = table.column_names
     for i in range(0, len(names), 6):
         print("    " + ", ".join(names[i:i + 6]))
-    meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    meta = table_metadata(table)
     print("  metadata: " + ", ".join(f"{k} = {meta[k]!r}" for k in ("scenario", "plant", "controller") if k in meta))
     shown = ["time_s", "position_m/x", "position_m/y", "position_m/z", "e_p_body_m/norm", "u1_N", "u2_Nm/z"]
     print("  first rows (pyarrow; .to_pandas() with pandas installed):")
@@ -87,12 +89,12 @@ def main(argv=None) -> int:
     rows_ok = table.num_rows == len(res.t) and np.allclose(table.column("time_s").to_numpy(), res.t, rtol=0, atol=1e-9)
     in_run = res.table().column_names
     missing = [c for c in in_run if c not in names]
-    subset = all(c in in_run for c in names)
+    subset = names == in_run
     print(f"  columns of res.table() that the recording does not hold: {missing or 'none'}")
     ok = same and rows_ok and subset and s["status"] == "completed"
     print(("OK: " if ok else "FAILED: ") + ("" if same else "NOT ") + "the file's final ‖e_p‖ is the run's (to 1e-12); "
           + ("" if rows_ok else "NOT ") + f"the file holds the run's {len(res.t)} rows at its times; "
-          + ("" if subset else "NOT ") + "every column of the file is a column of res.table()")
+          + ("" if subset else "NOT ") + "the file's columns are those of res.table(), in its order")
     return 0 if ok else 1
 
 

@@ -85,6 +85,39 @@ def test_recording_holds_static_geometry_metadata_and_blueprint(recorded):
     assert len(rec["blueprint"]) == 7
 
 
+#: rerun stores times in integer nanoseconds: a recorded time is round(t · 1e9) / 1e9, within half a
+#: nanosecond of the run's (plus one rounding of the division)
+TIME_ROUNDING_S = 0.5e-9 + 1e-15
+
+
+def test_a_recording_reads_back_as_exactly_the_runs_table(recorded):
+    """recording_table gives res.table()'s columns (names, order), its float64 values bit for bit
+    but the times (to the nanosecond), and the metadata as str."""
+    from uuv_mujoco_viz.recording import recording_table
+
+    from uuv_mujoco.results import table_metadata
+
+    res, written, _ = recorded
+    mine, back = res.table(), recording_table(written)
+    assert back.column_names == mine.column_names
+    assert any(c.startswith("v_body_mps/") for c in back.column_names)
+    assert any(c.startswith("w_body_radps/") for c in back.column_names)
+    assert back.num_rows == mine.num_rows == len(res.t)
+    for name in mine.column_names:
+        a, b = mine[name].to_numpy(), back[name].to_numpy()
+        assert back.schema.field(name).type == mine.schema.field(name).type, name
+        if name == "time_s":
+            np.testing.assert_allclose(b, a, rtol=0, atol=TIME_ROUNDING_S)
+            assert np.array_equal(b, np.rint(a * 1e9) / 1e9)
+        else:
+            assert np.array_equal(a, b), f"{name}: the recording differs from the run"
+    meta = table_metadata(back)
+    assert all(isinstance(k, str) and isinstance(v, str) for k, v in meta.items())
+    assert meta["scenario"] == "default" and meta["plant"] == "mujoco" and meta["theorem1"] == "applicable"
+    assert meta["package_version"] == __import__("uuv_mujoco").__version__ and '"alpha": 50.0' in meta["gains"]
+    assert meta["duration_s"] == "12.0" and meta["vehicle"] == DEFAULT.vehicle
+
+
 def test_a_failed_run_is_kept_under_a_partial_name(tmp_path):
     sc = load_scenario("paper").replace(duration=1.0)
     res, written = _recorded(sc, tmp_path / "paper.rrd")
@@ -191,15 +224,15 @@ def test_a_failure_in_the_recording_thread_is_reported_at_finish_and_what_was_se
     unrecorded, ``finish`` says why, and the two blocks sent are written whole, partial."""
     import uuv_mujoco_viz.recording as recording
 
-    real, calls = recording._to_body, []
+    real, calls = recording.state_series, []
 
-    def fails_on_the_third_block(q, d):
-        calls.append(len(q))
+    def fails_on_the_third_block(t, *rows):
+        calls.append(len(t))
         if len(calls) == 3:
             raise RuntimeError("conversion failed")
-        return real(q, d)
+        return real(t, *rows)
 
-    monkeypatch.setattr(recording, "_to_body", fails_on_the_third_block)
+    monkeypatch.setattr(recording, "state_series", fails_on_the_third_block)
     sc = DEFAULT.replace(duration=12.0)
     path = tmp_path / "run.rrd"
     rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), np.zeros((2, 3)), flush_every_s=0.0)

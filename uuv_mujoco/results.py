@@ -2,9 +2,10 @@
 
 Column names are those of the recording's entities (:mod:`uuv_mujoco_viz.recording`): the
 time series ``/timeseries/<entity>`` with several scalars become ``<entity>/<series>``, one
-with a single scalar is ``<entity>`` alone, and the vehicle's state adds ``quaternion/…``,
-``v_body_mps/…`` and ``w_body_radps/…``. The Theorem 1 columns (``lyapunov/…``, ``margins/…``)
-are there only for runs of the paper's law.
+with a single scalar is ``<entity>`` alone, in the order of :data:`SERIES` after ``time_s``.
+The Theorem 1 columns (``lyapunov/…``, ``margins/…``) are there only for runs of the paper's
+law. A recording reads back into the same columns, in the same order
+(:func:`uuv_mujoco_viz.recording.recording_table`).
 
 ===========================  ======================  =========  ===========================
 column                       paper symbol            unit       frame
@@ -29,17 +30,22 @@ import numpy as np
 
 from .paper.kinematics import to_body
 
-__all__ = ["SERIES", "run_columns", "run_table", "columns_table", "tracked"]
+__all__ = ["SERIES", "MONITOR_SERIES", "run_columns", "run_table", "columns_table", "table_metadata", "tracked"]
 
-#: the recording's time-series entities and the names of their scalars
+#: the recording's time-series entities and the names of their scalars, in the table's column order
 SERIES = {
-    "e_p_body_m": ("x", "y", "z", "norm"),
     "position_m": ("x", "y", "z", "x_desired", "y_desired", "z_desired"),
+    "e_p_body_m": ("x", "y", "z", "norm"),
+    "quaternion": ("w", "x", "y", "z"),
+    "v_body_mps": ("x", "y", "z"),
+    "w_body_radps": ("x", "y", "z"),
     "u1_N": ("u1",),
     "u2_Nm": ("x", "y", "z"),
     "lyapunov": ("V", "bound"),
     "margins": ("rho1_N", "rho2_Nm", "eq40_per_s", "bound"),
 }
+#: the entities of :data:`SERIES` that only a run of the paper's law has (Theorem 1's monitors)
+MONITOR_SERIES = ("lyapunov", "margins")
 
 
 def tracked(completed: bool, final_error_m: float | None, max_after_settling_m: float | None,
@@ -67,23 +73,33 @@ def series_columns(entity: str, values: np.ndarray) -> dict[str, np.ndarray]:
     return {f"{entity}/{n}": values[:, i] for i, n in enumerate(names)}
 
 
+def state_series(t, x, u1, u2, pd) -> dict[str, np.ndarray]:
+    """The values (N, k) of each entity of :data:`SERIES` but the monitors, from a run's rows
+    (t (N,) s, x (N, 13), u1 (N,), u2 (N, 3), p_d (N, 3)): what the recorder logs and
+    :func:`run_columns` names."""
+    x = np.asarray(x, float)
+    p, q, pd = x[:, 0:3], x[:, 3:7], np.asarray(pd, float)
+    ep = to_body(q, p - pd)  # e_p of (7)
+    return {"position_m": np.c_[p, pd], "e_p_body_m": np.c_[ep, np.linalg.norm(ep, axis=1)], "quaternion": q,
+            "v_body_mps": x[:, 7:10], "w_body_radps": x[:, 10:13], "u1_N": np.asarray(u1, float),
+            "u2_Nm": np.asarray(u2, float)}
+
+
+def monitor_series(mon: dict) -> dict[str, np.ndarray]:
+    """The values of the monitor entities (:data:`MONITOR_SERIES`) from a run's monitors."""
+    return {"lyapunov": np.c_[mon["V"], mon["V_bound"]],
+            "margins": np.c_[mon["margin_rho1"], mon["margin_rho2"], mon["margin_eq40"], mon["margin_bound"]]}
+
+
 def run_columns(res) -> dict[str, np.ndarray]:
     """A :class:`~uuv_mujoco.closed_loop.RunResult`'s logged rows by column (module docstring)."""
-    p, q = res.x[:, 0:3], res.x[:, 3:7]
-    ep = to_body(q, p - res.pd)  # e_p of (7)
+    values = state_series(res.t, res.x, res.u1, res.u2, res.pd)
+    if res.mon:
+        values |= monitor_series(res.mon)
     cols = {"time_s": np.asarray(res.t, float)}
-    cols |= series_columns("position_m", np.c_[p, res.pd])
-    cols |= series_columns("e_p_body_m", np.c_[ep, np.linalg.norm(ep, axis=1)])
-    cols |= {f"quaternion/{a}": q[:, i] for i, a in enumerate("wxyz")}
-    cols |= {f"v_body_mps/{a}": res.x[:, 7 + i] for i, a in enumerate("xyz")}
-    cols |= {f"w_body_radps/{a}": res.x[:, 10 + i] for i, a in enumerate("xyz")}
-    cols |= series_columns("u1_N", res.u1)
-    cols |= series_columns("u2_Nm", res.u2)
-    mon = res.mon
-    if mon:
-        cols |= series_columns("lyapunov", np.c_[mon["V"], mon["V_bound"]])
-        cols |= series_columns("margins", np.c_[mon["margin_rho1"], mon["margin_rho2"], mon["margin_eq40"],
-                                                mon["margin_bound"]])
+    for entity in SERIES:
+        if entity in values:
+            cols |= series_columns(entity, values[entity])
     return cols
 
 
@@ -95,6 +111,12 @@ def columns_table(cols: dict[str, np.ndarray], metadata: dict | None = None):
     if metadata:
         table = table.replace_schema_metadata({k: str(v) for k, v in metadata.items()})
     return table
+
+
+def table_metadata(table) -> dict[str, str]:
+    """A table's schema metadata as ``str`` keys and values (pyarrow stores them as bytes):
+    the scenario, plant, controller... of :func:`run_table` and of a recording's table."""
+    return {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
 
 
 def run_table(res):

@@ -54,6 +54,9 @@ Entities (units in the names; "body" = the paper's body frame, "world" = inertia
 ``/world/actual_path_m``                    p over the rows recorded so far (static)
 ``/timeseries/e_p_body_m``                  e_p of (7) (x, y, z) and ‖e_p‖
 ``/timeseries/position_m``                  p (x, y, z) and p_d (x, y, z)
+``/timeseries/quaternion``                  q (w, x, y, z), as the run has it (float64)
+``/timeseries/v_body_mps``                  v (m/s, body: x, y, z)
+``/timeseries/w_body_radps``                ω (rad/s, body: x, y, z)
 ``/timeseries/u1_N``, ``…/u2_Nm``          inputs (u2: x, y, z)
 ``/timeseries/lyapunov``                    V(t) of (35) and the bound of (42)
 ``/timeseries/margins``                     ρ1 (N), ρ2 (N m), (40) (1/s), bound margins
@@ -88,6 +91,7 @@ import numpy as np
 
 import uuv_mujoco
 from uuv_mujoco.results import SERIES as _SERIES
+from uuv_mujoco.results import monitor_series, state_series
 
 __all__ = ["RunRecorder", "RecordingError", "RecordingWriteError", "read_recording", "recording_table", "partial_path",
            "SERIES"]
@@ -307,7 +311,7 @@ class _Thread:
             self._last_increment()
         rr = _RERUN
         p, q = x[:, 0:3], x[:, 3:7]
-        ep = _to_body(q, p - pd)  # e_p of (7)
+        series = state_series(t, x, u1, u2, pd)  # float64: they read back as the run has them
         thrust = np.zeros((len(t), 3))
         thrust[:, 0] = THRUST_SCALE * u1  # u1 acts along body x
         rec = self._rec
@@ -317,8 +321,7 @@ class _Thread:
         rec.send_columns("/world/vehicle/thrust_1cm_per_N", indexes=idx, columns=rr.Arrows3D.columns(vectors=thrust))
         rec.send_columns("/world/vehicle/torque_10cm_per_Nm", indexes=idx,
                          columns=rr.Arrows3D.columns(vectors=TORQUE_SCALE * u2))
-        for name, values in (("e_p_body_m", np.c_[ep, np.linalg.norm(ep, axis=1)]), ("position_m", np.c_[p, pd]),
-                             ("u1_N", u1), ("u2_Nm", u2)):
+        for name, values in series.items():
             rec.send_columns(f"/timeseries/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=values))
         self._dirty = True
         self._paths.append(p)
@@ -347,10 +350,8 @@ class _Thread:
         if failure is None and mon and len(t):
             rr = _RERUN
             idx = [rr.TimeColumn("time", duration=_duration_ns(t))]
-            self._rec.send_columns("/timeseries/lyapunov", indexes=idx,
-                                   columns=rr.Scalars.columns(scalars=np.c_[mon["V"], mon["V_bound"]]))
-            self._rec.send_columns("/timeseries/margins", indexes=idx, columns=rr.Scalars.columns(
-                scalars=np.c_[mon["margin_rho1"], mon["margin_rho2"], mon["margin_eq40"], mon["margin_bound"]]))
+            for name, values in monitor_series(mon).items():
+                self._rec.send_columns(f"/timeseries/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=values))
         self._close()
         if failure is not None:
             raise failure
@@ -426,12 +427,6 @@ class _Thread:
             except Exception:  # noqa: BLE001 - nothing is left to write; what failed is reported
                 pass
             self._rec = self._inc = self._full = None
-
-
-def _to_body(q: np.ndarray, d: np.ndarray) -> np.ndarray:
-    from uuv_mujoco.paper.kinematics import to_body
-
-    return to_body(q, d)
 
 
 def _properties(scenario, plant: str, controller=None) -> dict:
@@ -629,11 +624,18 @@ def _read(path: Path) -> dict:
 
 
 def recording_table(path: str | Path):
-    """A recording's time series back as a ``pyarrow.Table``, with the column names of
-    :func:`uuv_mujoco.results.run_columns` (``time_s``, ``position_m/x``, ``e_p_body_m/norm``,
-    ``quaternion/w``, ``u1_N``, ``u2_Nm/x``, and ``lyapunov/…``, ``margins/…`` where recorded),
-    one row per recorded time; the recording's ``run`` property is the schema's metadata.
-    ``.to_pandas()`` gives a DataFrame.
+    """A recording's time series back as a ``pyarrow.Table``: exactly the columns of the run's
+    own ``res.table()`` (:func:`uuv_mujoco.results.run_columns`: the same names, in the same
+    order), one row per recorded time.
+
+    Every value is the run's float64, bit for bit, except ``time_s``, which rerun stores in
+    integer nanoseconds: it reads back as round(t · 1e9) / 1e9 s, within 0.5 ns of the run's
+    (a run's t = k · Δ is rarely a whole number of nanoseconds in binary). The recording's
+    ``run`` property (scenario, vehicle, plant, controller, package version...) is the
+    schema's metadata, which pyarrow holds as bytes:
+    :func:`uuv_mujoco.results.table_metadata` gives it as ``str``, as it does for
+    ``res.table()``. ``.to_pandas()`` gives a DataFrame if pandas is installed (it is not a
+    dependency of uuv-mujoco: ``pip install pandas``).
     """
     from uuv_mujoco.results import SERIES, columns_table, series_columns
 
@@ -646,14 +648,23 @@ def recording_table(path: str | Path):
     cols = {"time_s": t}
     for name in SERIES:
         ent = series.get(f"/timeseries/{name}")
+        if ent is None and name == "quaternion":  # a recording of before 0.1.0's issue 18: the pose's, float32
+            cols |= series_columns(name, pose["Transform3D:quaternion"][:, [3, 0, 1, 2]])  # rerun: x, y, z, w
+            continue
         if ent is None:
             continue
         if not np.array_equal(ent["time"], t):
             raise RecordingError(f"{path}: /timeseries/{name} is not logged at the times of the pose")
         cols |= series_columns(name, ent["Scalars:scalars"])
-    q = pose["Transform3D:quaternion"]  # rerun: x, y, z, w
-    cols |= {f"quaternion/{a}": q[:, i] for a, i in zip("wxyz", (3, 0, 1, 2))}
-    return columns_table(cols, rec["properties"].get("run"))
+    props = rec["properties"].get("run") or {}
+    return columns_table(cols, {str(k): _text(v) for k, v in props.items()})
+
+
+def _text(value) -> str:
+    """A property value as text: a str as it is, bytes decoded, anything else as ``str``."""
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return bytes(value).decode()
+    return str(value)
 
 
 def _column(col, is_time: bool) -> np.ndarray:
@@ -661,7 +672,7 @@ def _column(col, is_time: bool) -> np.ndarray:
     import pyarrow as pa
 
     if is_time:
-        return col.cast(pa.int64()).to_numpy().astype(float) * 1e-9  # durations in ns
+        return col.cast(pa.int64()).to_numpy().astype(float) / 1e9  # durations in ns, correctly rounded to s
     if pa.types.is_list(col.type) or pa.types.is_large_list(col.type):
         lengths = col.value_lengths().to_numpy(zero_copy_only=False)
         values = col.flatten()
