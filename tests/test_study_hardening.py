@@ -103,6 +103,22 @@ def test_the_row_log_header_keeps_its_keys_and_records_the_parts(tmp_path):
     assert {"study", "base", "model", "settings"} <= set(head["parts"])
 
 
+def test_a_row_log_of_rows_of_another_form_is_named_as_such_not_as_damaged(tmp_path, monkeypatch):
+    """A log written when the rows had other columns (before ``tracked`` existed, say) is refused
+    at its header, saying the columns changed, before any of its rows is read as damaged."""
+    from uuv_mujoco import study as study_module
+
+    st = _small(runs=1)
+    run_study(st, tmp_path, workers=1)
+    older = tuple(c for c in study_module.COLUMNS if c != "tracked")
+    monkeypatch.setattr(study_module, "COLUMNS", older)  # the same study, as an older package saw it
+    with pytest.raises(StudyError) as err:
+        run_study(st, tmp_path, workers=1)
+    msg = str(err.value)
+    assert "the row log's columns changed" in msg and "damaged" not in msg, msg
+    assert len(_lines(tmp_path / "rows.jsonl")) == 2  # nothing was added or cut
+
+
 def test_an_edited_base_scenario_file_is_not_resumed(tmp_path):
     _scenario(tmp_path)
     st = _study(tmp_path)

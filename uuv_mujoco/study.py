@@ -143,7 +143,8 @@ class Study:
         ``version`` (the package's, as it is), and hashes of ``study`` (the study file's keys but
         ``runs``), ``settings`` (seed, draws, duration, timestep as this object holds them),
         ``base`` (the base scenario file's bytes), ``model`` (the vehicle's scene file and every
-        file it includes or loads) and, for a python controller, ``controller`` (its module's source).
+        file it includes or loads), ``columns`` (the row's columns, :data:`COLUMNS`: a log of rows
+        of another form is named as such, not as damaged) and, for a python controller, ``controller`` (its module's source).
         """
         from . import __version__
 
@@ -157,6 +158,7 @@ class Study:
             "settings": _digest(json.dumps(settings, sort_keys=True).encode()),
             "base": _digest(_file_bytes(self.base.source)),
             "model": _digest(*_model_files(self.base.vehicle)),
+            "columns": _digest(",".join(COLUMNS).encode()),
         }
         if self.base.python_controller is not None:
             pc = self.base.python_controller
@@ -189,6 +191,7 @@ class Study:
             "settings": "the study's seed, draws, duration or timestep changed",
             "base": f"the base scenario {Path(self.base.source).name} changed",
             "model": f"the model files of {vehicle} changed",
+            "columns": "the row log's columns changed (this uuv-mujoco writes rows of another form)",
             "controller": (f"the python controller {pc.ref} changed (its module's source"
                            f"{_changed_files(old.get('controller_files'), new.get('controller_files'))})"
                            if pc is not None else "the controller changed (the rows are of a python controller, this "
@@ -199,7 +202,7 @@ class Study:
         out = []
         if old.get("version") != new.get("version"):
             out.append(f"the package version changed from {old.get('version')} to {new.get('version')}")
-        for key in ("study", "settings", "base", "model", "controller", "laws"):
+        for key in ("study", "settings", "base", "model", "columns", "controller", "laws"):
             if old.get(key) != new.get(key):
                 out.append(words[key])
         return out
