@@ -174,7 +174,10 @@ def test_a_disk_that_fills_at_finish_leaves_a_partial_file_that_reads_back(disk)
     """Room for the first write but not for the whole stream at ``finish`` (a short run: all
     its rows come with the last block): ``finish`` fails naming the partial file, which keeps
     what fitted (the blueprint, the properties, the first rows) and reads back."""
-    disk.fill(leave=16 * PAGE)
+    # 32 pages: the first write (blueprint, properties) and some rows fit, the whole stream
+    # written again at finish does not; since the recording carries q, v and ω too (issue 18)
+    # 16 pages held no row of the time series (24 and 48 pass as well)
+    disk.fill(leave=32 * PAGE)
     path = disk.root / "run.rrd"
     out = _record(path, DEFAULT.replace(duration=5.0))
     _check_failed_on_enospc(out, path)
