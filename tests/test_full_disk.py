@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import Future
 
 import numpy as np
 import pytest
@@ -97,11 +98,11 @@ def _record(path, sc, block_s=10.0, **kw):
     Returns a dict: ``error`` (what ``run``, ``finish`` or ``abort`` raised, if anything),
     ``where`` (``"rows"`` if the run itself raised, else ``"finish"``), ``abort`` (what
     ``abort`` raised then), ``written`` (``finish``'s path), ``elapsed_s`` (from the recorder's
-    start) and ``thread`` (the recorder's thread). Fails the test if nothing came back within
+    start), ``recording`` (the recorder's tasks) and ``worker`` (the recording thread running them). Fails the test if nothing came back within
     ``HANG_S``."""
     t0 = time.monotonic()
     rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), _desired(sc), **kw)
-    out = {"thread": rec._thread._thread}
+    out = {"recording": rec._thread, "worker": rec._thread.worker}
 
     def go():
         try:
@@ -128,6 +129,13 @@ def _record(path, sc, block_s=10.0, **kw):
     return out
 
 
+class _Probe:
+    """A task for a recording worker that is not a recording's: it runs and answers."""
+
+    def run(self, fn, args, done):
+        done.set_result(fn(*args))
+
+
 def _check_failed_on_enospc(out, path):
     partial = partial_path(path)
     exc = out.get("error")
@@ -139,9 +147,15 @@ def _check_failed_on_enospc(out, path):
     assert exc.errno == errno.ENOSPC and exc.filename == str(partial), (exc.errno, exc.filename)
     assert not path.exists(), "a failed recording must not get its final name"
     assert os.path.lexists(partial), "what it wrote keeps its partial name"
-    # the recording's thread does not outlive the recording (a writer process once hung in rerun for ever)
-    out["thread"].join(timeout=10.0)
-    assert not out["thread"].is_alive()
+    # the recording does not outlive its failure (a writer process once hung in rerun for ever):
+    # it has let go of rerun's stream, of the file and of its worker, which is free and answers at once
+    recording, worker = out["recording"], out["worker"]
+    assert recording.closed and recording.worker is None, "the failed recording still holds its worker"
+    assert recording._rec is None and recording._file is None, "the failed recording still holds rerun's stream"
+    assert recording not in worker.recordings
+    answer = Future()
+    worker.tasks.put((_Probe(), lambda: threading.current_thread(), (), answer))
+    assert answer.result(timeout=10.0) is worker.thread
 
 
 @pytest.mark.parametrize("free", [0, PAGE])

@@ -146,12 +146,21 @@ def _write_error(filename: Path, exc: OSError) -> RecordingWriteError:
 
 
 _RERUN = None
+#: rerun's native library allocates with mimalloc, which by default keeps the pages that a
+#: finished recording freed (its batcher threads end with it) instead of giving them back to
+#: the OS: 150 recordings in one process grew by 140 MB, 56 MB with the pages given back at
+#: once (benchmarks/bench_recorder_memory.py). mimalloc reads its options when rerun is loaded;
+#: a value the user has set is kept.
+ALLOCATOR_OPTIONS = {"MIMALLOC_PURGE_DELAY": "0"}
 
 
 def _rerun():
-    """rerun, imported by the first recording thread (Python's import lock makes it once)."""
+    """rerun, imported by the first recording worker (Python's import lock makes it once), with
+    :data:`ALLOCATOR_OPTIONS` (they apply only if rerun was not imported before)."""
     global _RERUN
     if _RERUN is None:
+        for name, value in ALLOCATOR_OPTIONS.items():
+            os.environ.setdefault(name, value)
         import rerun
 
         _RERUN = rerun
@@ -252,62 +261,138 @@ def _duration_ns(t: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(t, float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
 
 
-class _Thread:
-    """The recording thread of one :class:`RunRecorder` and what it owns: the rerun stream,
-    its two sinks and the file. Tasks run in the order given; the first failure is kept in
-    :attr:`failure` (the recorder reads it), after which only ``finish``/``abort`` run."""
+#: how often an idle recording worker looks whether the main thread has ended (s): the longest
+#: a process that recorded waits for it at exit
+WORKER_POLL_S = 0.1
 
-    def __init__(self, header: dict):
-        self.path, self.partial = header["path"], header["partial"]
-        self.failure: RecordingError | None = None
-        self._tasks: SimpleQueue = SimpleQueue()
-        self._rec = self._inc = self._full = self._file = None
-        self._paths: list[np.ndarray] = []
-        self._path_logged = True  # nothing to log yet
-        self._dirty = False  # messages sent since the first sink was last read
-        # not a daemon: at the interpreter's exit it ends the recording before rerun's exit hook runs
-        self._thread = threading.Thread(target=self._serve, name=f"recording {self.partial.name}")
-        self._thread.start()
-        self.submit(self._open, header)
 
-    def submit(self, fn, *args) -> Future:
-        done: Future = Future()
-        self._tasks.put((fn, args, done))
-        return done
+class _Worker:
+    """A long-lived recording thread of the process: it runs the tasks of the recordings pinned
+    to it, in the order given. One worker serves every recording made one after another (a
+    thread of rerun's work per recording kept about 0.4 MB of native memory each: see
+    benchmarks/bench_recorder_memory.py); recordings open at the same time get one each, so
+    that they are written side by side, as they are made (:func:`_pin`)."""
+
+    def __init__(self):
+        self.tasks: SimpleQueue = SimpleQueue()
+        self.recordings: set[_Recording] = set()  # open, pinned here (under _WORKERS_LOCK)
+        # not a daemon: at the interpreter's exit it ends its open recordings before rerun's exit hook runs
+        self.thread = threading.Thread(target=self._serve, name=f"uuv_mujoco recording {len(_WORKERS) + 1}")
+        self.thread.start()
 
     def _serve(self) -> None:
         while True:
             try:
-                fn, args, done = self._tasks.get(timeout=0.25)
+                recording, fn, args, done = self.tasks.get(timeout=WORKER_POLL_S)
             except Empty:
                 if threading.main_thread().is_alive():
                     continue
                 # the main thread has ended (the interpreter is exiting: an exception nobody
-                # caught, say) and nobody ended the recording: it is written whole, as abort
-                # would, under the partial name
-                fn, args, done = self._abort, (), Future()
-            last = fn in (self._finish, self._abort)
-            if self.failure is not None and not last:
-                done.set_result(None)  # the recording failed: nothing more is sent
-                continue
-            try:
-                done.set_result(fn(*args))
-            except BaseException as exc:  # noqa: BLE001 - kept, and raised in the recorder's thread
-                if isinstance(exc, RecordingError):
-                    failure = exc
-                elif isinstance(exc, OSError):
-                    failure = _write_error(self.partial, exc)
-                else:
-                    failure = RecordingError(f"the recording {self.partial} failed: {type(exc).__name__}: {exc}")
-                if self.failure is None:
-                    self.failure = failure
-                done.set_exception(self.failure)
-                if last:
-                    self._release()
-            if last:
+                # caught, say): what nobody ended is written whole, as abort would, under the
+                # partial name, and the worker ends
+                with _WORKERS_LOCK:
+                    if self in _WORKERS:
+                        _WORKERS.remove(self)
+                    left = sorted(self.recordings, key=lambda r: str(r.partial))
+                for recording in left:
+                    recording.run(recording._abort, (), Future())
                 return
+            recording.run(fn, args, done)
 
-    # --- tasks (in the recording thread) ---
+
+_WORKERS: list[_Worker] = []
+_WORKERS_LOCK = threading.Lock()
+
+
+def _pin(recording: _Recording) -> _Worker:
+    """The worker for a new recording: the first with no open recording, else a new one."""
+    with _WORKERS_LOCK:
+        for worker in _WORKERS:
+            if not worker.recordings and worker.thread.is_alive():
+                break
+        else:
+            worker = _Worker()
+            _WORKERS.append(worker)
+        worker.recordings.add(recording)
+        return worker
+
+
+def _forget_workers() -> None:
+    """In a forked child: the parent's workers are not running here."""
+    global _WORKERS_LOCK
+    _WORKERS_LOCK = threading.Lock()
+    _WORKERS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_workers)
+
+
+class _Recording:
+    """One :class:`RunRecorder`'s recording, run by the worker it is pinned to (:func:`_pin`),
+    and what it owns: the rerun stream, its two sinks and the file. Its tasks run in the order
+    given; the first failure is kept in :attr:`failure` (the recorder reads it), after which
+    only ``finish``/``abort`` run; once one of those has run, the recording lets go of the
+    worker (:attr:`closed`) and of everything rerun's (:meth:`_release`)."""
+
+    def __init__(self, header: dict):
+        self.path, self.partial = header["path"], header["partial"]
+        self.failure: RecordingError | None = None
+        self.closed = False
+        self._rec = self._inc = self._full = self._file = None
+        self._paths: list[np.ndarray] = []
+        self._path_logged = True  # nothing to log yet
+        self._dirty = False  # messages sent since the first sink was last read
+        self.worker: _Worker | None = _pin(self)
+        self.submit(self._open, header)
+
+    def submit(self, fn, *args) -> Future:
+        done: Future = Future()
+        worker = self.worker
+        if worker is None:  # closed: nothing more runs (a task after finish or abort)
+            done.set_result(None)
+        else:
+            worker.tasks.put((self, fn, args, done))
+        return done
+
+    def run(self, fn, args: tuple, done: Future) -> None:
+        """Run one task (in the worker's thread)."""
+        if self.closed:
+            done.set_result(None)
+            return
+        last = fn in (self._finish, self._abort)
+        if self.failure is not None and not last:
+            done.set_result(None)  # the recording failed: nothing more is sent
+            return
+        try:
+            result = fn(*args)
+        except BaseException as exc:  # noqa: BLE001 - kept, and raised in the recorder's thread
+            if isinstance(exc, RecordingError):
+                failure = exc
+            elif isinstance(exc, OSError):
+                failure = _write_error(self.partial, exc)
+            else:
+                failure = RecordingError(f"the recording {self.partial} failed: {type(exc).__name__}: {exc}")
+            if self.failure is None:
+                self.failure = failure
+            if last:
+                self._release()
+                self._let_go()
+            done.set_exception(self.failure)
+            return
+        if last:
+            self._let_go()
+        done.set_result(result)
+
+    def _let_go(self) -> None:
+        """The recording is over: its worker may take another (nothing of it is kept there)."""
+        self.closed = True
+        worker, self.worker = self.worker, None
+        with _WORKERS_LOCK:
+            worker.recordings.discard(self)
+
+
+    # --- tasks (in the worker's thread) ---
 
     def _open(self, header: dict) -> None:
         rr = _rerun()
@@ -517,7 +602,7 @@ class RunRecorder:
             properties=_properties(scenario, plant, controller), hull=tuple(float(a) for a in hull_semi_axes),
             desired=np.array(desired_path, float),
         )
-        self._thread: _Thread | None = _Thread(header)
+        self._thread: _Recording | None = _Recording(header)  # its tasks, on a recording worker
 
     def rows(self, t, x, u1, u2, pd) -> None:
         """Take a block of rows (t (N,), x (N, 13), u1 (N,), u2 (N, 3), p_d (N, 3)).
@@ -635,6 +720,7 @@ def _whole_messages(path: Path):
 
 
 def _read(path: Path) -> dict:
+    _rerun()
     from rerun.chunk import RrdReader
 
     with warnings.catch_warnings(record=True) as caught:
