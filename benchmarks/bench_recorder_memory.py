@@ -1,7 +1,8 @@
 """The recorder's memory: resident memory (RSS) growth per recorded run in one process, ours
 (a :class:`RunRecorder` per run, as ``uuv-mujoco run`` makes one) against rerun's bare share (a
 ``RecordingStream`` with the same two memory sinks, the same blueprint and the same columns,
-made on a new thread as ours is, and read empty), each after a warm-up of 3.
+made on one long-lived thread as ours are, and read empty), each after a warm-up of 3. Both
+with the recorder's allocator options (``ALLOCATOR_OPTIONS``: rerun is first imported by it).
 
 One run of ``--scenario`` (``--duration`` s) is simulated once; its rows are recorded ``--runs``
 times, so the growth measured is the recording's, not the simulation's. RSS is read from
@@ -62,16 +63,20 @@ def ours(res, folder: Path):
 
 
 def bare(res):
-    """rerun alone: a stream, two memory sinks, the default blueprint, the pose and four series."""
+    """rerun alone, used as ours uses it: on one long-lived thread, a stream, two memory sinks,
+    the blueprint from the process's one blueprint stream, the pose and three series, read empty."""
+    import queue
+
     import rerun as rr
-    from uuv_mujoco_viz.recording import APP_ID, SERIES, _duration_ns, blueprint
+    from rerun import bindings
+    from uuv_mujoco_viz.recording import APP_ID, SERIES, _blueprint_storage, _duration_ns
 
     desired = res.pd
 
     def record():
         rec = rr.RecordingStream(APP_ID, send_properties=False)
         a, b = rec.binary_stream(), rec.binary_stream()
-        rec.set_sinks(a, b, default_blueprint=blueprint(desired))
+        bindings.set_sinks([a, b], default_blueprint=_blueprint_storage(desired), recording=rec.to_native())
         for name, labels in SERIES.items():
             rec.log(f"/timeseries/{name}", rr.SeriesLines(names=list(labels)), static=True)
         idx = [rr.TimeColumn("time", duration=_duration_ns(res.t))]
@@ -83,11 +88,22 @@ def bare(res):
         b.read(flush=True)
         rec.disconnect()
 
-    def one(i):
-        t = threading.Thread(target=record)
-        t.start()
-        t.join()
+    tasks: queue.SimpleQueue = queue.SimpleQueue()
 
+    def serve():
+        while (done := tasks.get()) is not None:
+            record()
+            done.set()
+
+    worker = threading.Thread(target=serve, daemon=True)
+    worker.start()
+
+    def one(i):
+        done = threading.Event()
+        tasks.put(done)
+        done.wait()
+
+    one.stop = lambda: tasks.put(None)
     return one
 
 
@@ -106,7 +122,9 @@ def main(argv=None) -> int:
     res = run(load_scenario(args.scenario).replace(duration=args.duration))
     with tempfile.TemporaryDirectory() as tmp:
         mine = growth_per_run(ours(res, Path(tmp)), args.runs)
-    rerun_share = growth_per_run(bare(res), args.runs)
+    rerun_alone = bare(res)
+    rerun_share = growth_per_run(rerun_alone, args.runs)
+    rerun_alone.stop()
     print(f"{args.runs} recorded runs of {args.scenario} ({args.duration:g} s, {len(res.t)} rows), one process:")
     print(f"  ours (RunRecorder):        {mine:6.3f} MB a run -> {mine * TARGET_RUNS:6.1f} MB over {TARGET_RUNS}")
     print(f"  rerun's bare share:        {rerun_share:6.3f} MB a run -> {rerun_share * TARGET_RUNS:6.1f} MB over "

@@ -298,6 +298,7 @@ class _Worker:
                     recording.run(recording._abort, (), Future())
                 return
             recording.run(fn, args, done)
+            recording = fn = args = done = None  # the worker keeps nothing of a task it has run
 
 
 _WORKERS: list[_Worker] = []
@@ -544,6 +545,7 @@ class _Recording:
             except Exception:  # noqa: BLE001 - nothing is left to write; what failed is reported
                 pass
             self._rec = self._inc = self._full = None
+        self._paths = []  # the run's positions (the actual path): sent
 
 
 def _to_body(q: np.ndarray, d: np.ndarray) -> np.ndarray:
