@@ -243,3 +243,121 @@ def test_the_real_command_in_a_fresh_interpreter(tmp_path, edits, code):
         assert s["sim_time_s"] == doc["duration"] and summary.is_relative_to((tmp_path / "out").resolve()), summary
     else:
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+# -- generated cases for the hardened classes (issue 17): few examples, each fast ------------------
+
+#: examples for each class below (each refused before anything is simulated, so a few seconds at most)
+FEW = max(2, EXAMPLES // 5)
+
+
+def _one_error_line(rc: int, err: str) -> str:
+    assert rc == 2, (rc, err)
+    assert "Traceback" not in err and "internal error" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("uuv-mujoco: error: "), err
+    return lines[0]
+
+
+@settings(max_examples=FEW, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                    HealthCheck.function_scoped_fixture])
+@given(which=st.sampled_from(["run", "study"]), pick=st.integers(0, 99), precious=st.binary(min_size=0, max_size=64))
+def test_a_link_at_an_output_name_is_refused_and_the_file_outside_kept(tmp_path_factory, which, pick, precious):
+    """An output name (or the lock) planted as a symlink to a file outside the folder: exit 2,
+    one line naming it; the file outside is unchanged and nothing is written in the folder."""
+    from uuv_mujoco.outputs import RUN_OUTPUTS, STUDY_OUTPUTS
+
+    root = tmp_path_factory.mktemp("links")
+    names = [*(RUN_OUTPUTS if which == "run" else STUDY_OUTPUTS), LOCK_NAME]
+    name = names[pick % len(names)]
+    folder, outside = root / "o", root / "elsewhere.dat"
+    folder.mkdir()
+    outside.write_bytes(precious)
+    (folder / name).symlink_to(outside)
+    if which == "run":
+        doc = json.loads(json.dumps(BASE))
+        doc["duration"] = 0.1
+        path = root / "scenario.toml"
+        path.write_text(_toml(doc))
+        argv = ["run", str(path), "--json", "--out", str(folder)]
+    else:
+        path = root / "tiny.toml"
+        path.write_text('name = "tiny"\nbase = "default"\nruns = 1\nseed = 1\nduration = 0.1\n')
+        argv = ["study", str(path), "--workers", "1", "--out", str(folder)]
+    line = _one_error_line(*_run(argv, root)[::2])
+    assert str(folder / name) in line, line
+    assert outside.read_bytes() == precious
+    assert sorted(p.name for p in folder.iterdir()) == [name]
+
+
+@settings(max_examples=FEW, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                    HealthCheck.function_scoped_fixture])
+@given(duration=st.sampled_from(["0.001", "1e9", "nan", "-1", "-0.0", "inf", "1e-300", "0", "1e300"]))
+def test_compare_refuses_an_extreme_duration_in_one_line(tmp_path_factory, duration):
+    root = tmp_path_factory.mktemp("compare")
+    rc, _, err = _run(["compare", "--duration", duration, "--out", str(root / "o")], root)
+    line = _one_error_line(rc, err)
+    assert "duration" in line, line
+
+
+@settings(max_examples=FEW, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                    HealthCheck.function_scoped_fixture])
+@given(log_period=st.sampled_from([1e300, 1e-300, 5e-324, 0.0, -1.0, -math.inf, math.nan, math.inf, 1e9]))
+def test_an_extreme_log_period_is_one_line_naming_it(tmp_path_factory, log_period):
+    """``[metrics] log_period`` at the edges (a 0.1 s run): refused in one line naming the key
+    (never a numba TypingError), before anything is simulated."""
+    root = tmp_path_factory.mktemp("logp")
+    doc = json.loads(json.dumps(BASE))
+    doc["duration"] = 0.1
+    doc.setdefault("metrics", {})["log_period"] = log_period
+    path = root / "scenario.toml"
+    path.write_text(_toml(doc))
+    line = _one_error_line(*_run(["run", str(path), "--json", "--no-record", "--out", str(root / "o")], root)[::2])
+    assert "log_period" in line, line
+
+
+#: values wrong for a row log's key, by the key's kind
+_ROW_WRONG = {"number": ["abc", [1.0], {"x": 1}, True], "string": [3, [1], {"x": 1}],
+              "flag": ["yes", 2, [1]], "integer": ["abc", 0.5, [1]]}
+_ROW_KEYS = {"final_position_error_m": "number", "peak_u1_N": "number", "sim_time_s": "number",
+             "status": "string", "controller": "string", "bound_holds": "flag", "assumptions_hold": "flag",
+             "run": "integer", "draw": "integer", "seed": "integer"}
+
+
+@pytest.fixture(scope="module")
+def two_rows(tmp_path_factory):
+    """A tiny study's folder with its two rows done."""
+    root = tmp_path_factory.mktemp("rows")
+    (root / "tiny.toml").write_text('name = "tiny"\nbase = "default"\nruns = 2\nseed = 1\nduration = 0.1\n')
+    assert _run(["study", str(root / "tiny.toml"), "--workers", "1", "--out", str(root / "o")], root)[0] == 0
+    return root
+
+
+@settings(max_examples=FEW, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                    HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(sorted(_ROW_KEYS)), pick=st.integers(0, 9))
+def test_a_damaged_row_log_value_is_named_before_anything_is_computed(tmp_path_factory, two_rows, monkeypatch, key,
+                                                                      pick):
+    """A wrong value at a key of the row log's second line, then the study resumed with one more
+    row to do: exit 2, one line naming the file, the line and the key; no row computed."""
+    import shutil
+
+    import uuv_mujoco.study as study_module
+
+    root = tmp_path_factory.mktemp("damaged")
+    shutil.copytree(two_rows / "o", root / "o")
+    (root / "tiny.toml").write_text('name = "tiny"\nbase = "default"\nruns = 3\nseed = 1\nduration = 0.1\n')
+    log = root / "o" / "rows.jsonl"
+    lines = log.read_text().splitlines()
+    row = json.loads(lines[1])
+    wrong = _ROW_WRONG[_ROW_KEYS[key]]
+    row[key] = wrong[pick % len(wrong)]
+    log.write_text("\n".join([lines[0], json.dumps(row), *lines[2:]]) + "\n")
+
+    def never(*a, **k):
+        raise AssertionError("a row was computed before the row log was checked")
+
+    monkeypatch.setattr(study_module, "run_row", never)
+    line = _one_error_line(*_run(["study", str(root / "tiny.toml"), "--workers", "1", "--out", str(root / "o")],
+                                 root)[::2])
+    assert f"{log}, line 2" in line and repr(key) in line, line
