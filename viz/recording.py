@@ -1,7 +1,8 @@
 """Headless rerun recordings of closed-loop runs, written atomically, and read back into arrays.
 
 A :class:`RunRecorder` is the runner's sink. It checks at once that ``NAME.rrd`` can be
-written and hands the rows to a **recording thread** of its own, which does rerun's work in
+written and hands the rows to a **recording thread** (a long-lived worker of the process,
+shared by recordings made one after another, one each for recordings open at once), which does rerun's work in
 this process while the simulation goes on (the compiled closed loop runs with the GIL
 released, so the thread's work runs beside it, on another core): rerun's SDK logs the
 blueprint, the run's properties and the static geometry, then each block of rows **in
