@@ -98,7 +98,8 @@ def _record(path, sc, block_s=10.0, **kw):
     Returns a dict: ``error`` (what ``run``, ``finish`` or ``abort`` raised, if anything),
     ``where`` (``"rows"`` if the run itself raised, else ``"finish"``), ``abort`` (what
     ``abort`` raised then), ``written`` (``finish``'s path), ``elapsed_s`` (from the recorder's
-    start), ``recording`` (the recorder's tasks) and ``worker`` (the recording thread running them). Fails the test if nothing came back within
+    start), ``recording`` (the recorder's tasks) and ``worker`` (the recording thread running them). Fails the
+    test if nothing came back within
     ``HANG_S``."""
     t0 = time.monotonic()
     rec = RunRecorder(path, sc, "mujoco", hull_semi_axes(sc.vehicle), _desired(sc), **kw)

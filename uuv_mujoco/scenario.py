@@ -39,7 +39,8 @@ A ``kind = "python"`` controller is any object of the controller protocol
 (:mod:`uuv_mujoco.control`); its module is looked for in the scenario file's folder first, then
 among the installed modules (:func:`uuv_mujoco.control.load_module`), and imported only when a
 run builds the controller. A file that names Python code other than the package's own laws is
-refused unless the user trusts it (``trust_code=True``, ``--trust-code``). The ``[estimates]`` and ``[bounds]`` tables belong to the paper's law and are
+refused unless the user trusts it (``trust_code=True``, ``--trust-code``). The ``[estimates]`` and
+``[bounds]`` tables belong to the paper's law and are
 refused with a python controller.
 """
 

@@ -144,7 +144,8 @@ class Study:
         ``runs``), ``settings`` (seed, draws, duration, timestep as this object holds them),
         ``base`` (the base scenario file's bytes), ``model`` (the vehicle's scene file and every
         file it includes or loads), ``columns`` (the row's columns, :data:`COLUMNS`: a log of rows
-        of another form is named as such, not as damaged) and, for a python controller, ``controller`` (its module's source).
+        of another form is named as such, not as damaged) and, for a python controller, ``controller`` (its
+        module's source).
         """
         from . import __version__
 
@@ -737,7 +738,8 @@ def run_study(study: Study | str | Path, out: Path, workers: int | None = None, 
     releases the GIL, so runs of the compiled laws step in parallel; a controller written in
     Python holds the GIL and gains nothing: use processes for it) or ``"processes"``.
     ``workers``: local threads or processes (None: all cores); at most the cores, the runs
-    still to do and the runs that fit in memory (:func:`memory_workers`). ``dask_address``: a scheduler address, or ``"local"`` for a ``LocalCluster`` of
+    still to do and the runs that fit in memory (:func:`memory_workers`). ``dask_address``: a scheduler
+    address, or ``"local"`` for a ``LocalCluster`` of
     ``workers`` processes. ``progress(done, runs)`` after each row; ``notify(message)`` says when
     the workers asked for were capped. Returns the rows by index: the same for every executor.
     ``study``: a :class:`Study`, or a study's name or file, read with ``trust_code``

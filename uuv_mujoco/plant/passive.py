@@ -20,7 +20,8 @@ The callback is one global per process (``mujoco.set_mjcb_passive``). It is a na
 (a numba ``cfunc``, cached on disk like the package's other kernels): Python is never entered
 during ``mj_step``. Plants register their ``mjData`` in a process-wide table (it grows as
 plants open: no fixed cap); the callback finds the calling ``mjData`` there and does nothing
-for any other (so a foreign model stepped meanwhile is left as MuJoCo computes it). The cached code holds no address of this process:
+for any other (so a foreign model stepped meanwhile is left as MuJoCo computes it). The cached code holds no
+address of this process:
 it reaches the table through an external symbol registered at import (``_table_ptr``).
 A non-finite state makes the callback add nothing and raise a flag, which
 :class:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant` turns into an exception after the step.
