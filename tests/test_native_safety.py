@@ -481,7 +481,8 @@ def test_the_study_caps_its_threads_by_memory(tmp_path, monkeypatch):
     said = []
     rows = study.run_study(_study(runs=3, duration=0.2), tmp_path, workers=2, notify=said.append)
     cores = study.available_cores()
-    assert len(rows) == 3 and said == [f"2 workers requested, using 1 ({cores} cores, 3 runs to do, memory for 1)"], said
+    expected = f"2 workers requested, using 1 ({cores} cores, 3 runs to do, memory for 1)"
+    assert len(rows) == 3 and said == [expected], said
     monkeypatch.setattr(study, "available_memory", lambda: None)
     assert study.memory_workers() is None  # unknown: the cores decide
     monkeypatch.undo()
