@@ -41,6 +41,8 @@ nav:
       - The paper's scenario as filed: results/paper.md
       - Actuator limits: results/limits.md
       - A scene file alone is not the vehicle: results/scene.md
+      - Robustness study: results/robustness.md
+      - Which law to fly: results/laws.md
   - The paper's model and law: paper.md
   - Internals: internals.md
   - Speed: speed.md
