@@ -306,7 +306,7 @@ def test_the_study_row_and_table_of_a_run_that_stopped_half_way(tmp_path, monkey
 
     st = dataclasses.replace(study_mod.load_study("robustness_ci", runs=1), draw={})
     st = dataclasses.replace(st, base=st.base.replace(duration=6.0))
-    monkeypatch.setattr(study_mod, "_variant_controller", lambda name, sc: _FailsAt(sc, STOP_S))
+    monkeypatch.setattr(study_mod, "_variant_controller", lambda name, sc, study: _FailsAt(sc, STOP_S))
     row = study_mod.run_row(st, 0)
     assert row["status"] == "diverged" and row["tracked"] is False
     assert row["settling_time_s"] is None and row["max_position_error_after_settling_m"] is None
@@ -338,7 +338,7 @@ def test_summary_json_of_a_run_that_stopped_half_way(tmp_path, capsys):
     path = tmp_path / "half.toml"
     path.write_text(text.replace("duration = 60.0", "duration = 6.0"))
     out = tmp_path / "o"
-    assert main(["run", str(path), "--no-record", "--out", str(out)]) == 1
+    assert main(["run", str(path), "--trust-code", "--no-record", "--out", str(out)]) == 1
     printed = capsys.readouterr().out
     assert "tracked: no" in printed and "where it stopped" in printed and "t = 3.08 s" in printed, printed
     s = json.loads((out / "summary.json").read_text())

@@ -527,7 +527,8 @@ def run_row(study: Study, j: int, progress=None) -> dict:
 
 #: the kind of each column's value in a row (a column not named here: a number, or null)
 _ROW_KINDS = {"run": (int,), "draw": (int,), "seed": (int,), "controller": (str,), "status": (str,),
-              "limits": (str, type(None)), "bound_holds": (bool, type(None)), "assumptions_hold": (bool, type(None))}
+              "limits": (str, type(None)), "tracked": (bool,), "bound_holds": (bool, type(None)),
+              "assumptions_hold": (bool, type(None))}
 _KIND_NAMES = {int: "an integer", str: "a string", bool: "true or false", float: "a number", type(None): "null"}
 
 
