@@ -14,7 +14,7 @@ The public API (imported on first use, so ``import uuv_mujoco`` stays cheap)::
 name                            what it is
 ==============================  ===========================================================
 ``load_scenario``, ``Scenario``  scenario files (:mod:`uuv_mujoco.scenario`)
-``run``, ``RunResult``           a closed loop on either plant (:mod:`uuv_mujoco.closed_loop`)
+``run``, ``RunResult``           a closed loop on either plant (:mod:`uuv_mujoco.closed_loop`, ``results``)
 ``ControllerProtocol``           what a controller is (:mod:`uuv_mujoco.control`)
 ``PaperController``              the paper's law (7)-(31), compiled (:mod:`uuv_mujoco.paper.fast`)
 ``Gains``                        its gains (Section III)
@@ -45,7 +45,7 @@ _API = {
     "ScenarioError": ("scenario", "ScenarioError"),
     "builtin_scenarios": ("scenario", "builtin_scenarios"),
     "run": ("closed_loop", "run"),
-    "RunResult": ("closed_loop", "RunResult"),
+    "RunResult": ("results", "RunResult"),
     "ControllerProtocol": ("control", "ControllerProtocol"),
     "PaperController": ("paper.fast", "FastController"),
     "Gains": ("paper.controller", "Gains"),

@@ -156,8 +156,26 @@ def _cmd_run_with(args, figures) -> int:
 
 
 def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, RunRecorder, RecordingError) -> int:
+    """``uuv-mujoco run`` into the folder ``out``: run (and record), save, print; the exit code."""
     if not os.access(out, os.W_OK | os.X_OK):
         raise ValueError(f"the output folder {out} is not writable")
+    res, recorder = _run_recorded(out, args, sc, plant, controller, run, hull_semi_axes, RunRecorder, RecordingError)
+    if len(res.t) > 1:
+        figures.submit(res, out)  # drawn meanwhile where the drawer is another process
+    saved = _save_run(out, res, recorder, figures, RecordingError)
+    if saved is None:
+        return 1
+    s, outputs, recording_failed = saved
+    if args.json:
+        print(dumps(s))
+        return 0 if res.completed and not recording_failed else 1
+    _print_run(sc, res, s, outputs)
+    return 1 if recording_failed or not res.completed else 0
+
+
+def _run_recorded(out, args, sc, plant, controller, run, hull_semi_axes, RunRecorder, RecordingError):
+    """The run, with its progress line and (unless ``--no-record``) its recorder: (result, recorder
+    or None). A run that raises leaves its recording as partial, and says so."""
     recorder = None
     if not args.no_record:
         import numpy as np
@@ -183,8 +201,13 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
                           f"in {exc.filename}") from None
         raise
     progress.close()
-    if len(res.t) > 1:
-        figures.submit(res, out)  # drawn meanwhile where the drawer is another process
+    return res, recorder
+
+
+def _save_run(out, res, recorder, figures, RecordingError):
+    """The recording finished, the figures collected and ``summary.json`` written (with its
+    ``outputs``): (summary, outputs, whether a recording or a figure failed), or None when the
+    summary could not be written (said on stderr)."""
     s = res.summary()
     outputs = {}
     recording_failed = False
@@ -211,11 +234,13 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
         _write_json_atomic(out / "summary.json", s)
     except OSError as exc:
         print(f"uuv-mujoco: error: the summary could not be written: {exc}", file=sys.stderr)
-        return 1
+        return None
     outputs["summary"] = str(out / "summary.json")
-    if args.json:
-        print(dumps(s))
-        return 0 if res.completed and not recording_failed else 1
+    return s, outputs, recording_failed
+
+
+def _print_run(sc, res, s: dict, outputs: dict) -> None:
+    """The run's summary ``s`` for a reader: where it ran, and either why it stopped or its table."""
     law = f"{s['law']} law" if res.paper_law else f"controller {s['controller']}"
     where = (
         f"MuJoCo plant, {s['integrator']} at {s['timestep_s'] * 1e3:g} ms, {law} every "
@@ -235,7 +260,7 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
               f"stopped {_fmt(s['position_error_at_stop_m'], ' m')} (t = {_fmt(s['stopped_at_s'], ' s', '.6g')})")
         print("  tracked: no; no final or settling result is reported for a run that did not finish")
         _print_outputs(outputs)
-        return 1
+        return
     rows = [
         (f"tracked (within {s['settle_band_m']:g} m at the end and after settling)", "yes" if s["tracked"] else "no"),
         ("final position error", _fmt(s["final_position_error_m"], " m")),
@@ -262,7 +287,6 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
     for a, b in rows:
         print(f"  {a:<{width}}  {b}")
     _print_outputs(outputs)
-    return 1 if recording_failed else 0
 
 
 def _print_outputs(outputs: dict) -> None:

@@ -1,4 +1,5 @@
-"""A run's rows as named columns, and as a table (pyarrow; ``.to_pandas()`` for pandas).
+"""A run's result (:class:`RunResult`, its summary in typed sections), its rows as named columns,
+and as a table (pyarrow; ``.to_pandas()`` for pandas).
 
 Column names are those of the recording's entities (:mod:`uuv_mujoco_viz.recording`): the
 time series ``/timeseries/<entity>`` with several scalars become ``<entity>/<series>``, one
@@ -20,17 +21,26 @@ column                       paper symbol            unit       frame
 ``u1_N``                     u1 (commanded)          N          body x
 ``u2_Nm/x…z``                u2 (commanded)          N m        body
 ``lyapunov/V``, ``bound``    V of (35), (42)'s bound  —
-``margins/…``                monitor margins          N, N m, 1/s (see closed_loop)
+``margins/…``                monitor margins          N, N m, 1/s (see monitors)
 ===========================  ======================  =========  ===========================
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .paper.kinematics import to_body
+from .paper.vehicle import VehicleParams
 
-__all__ = ["SERIES", "MONITOR_SERIES", "run_columns", "run_table", "columns_table", "table_metadata", "tracked"]
+if TYPE_CHECKING:
+    from .loop import Peaks
+    from .scenario import Scenario
+
+__all__ = ["SERIES", "MONITOR_SERIES", "run_columns", "run_table", "columns_table", "table_metadata", "tracked",
+           "RunResult", "RunSections", "RunInfo", "Tracking", "Inputs", "Theorem1Verdict", "Timing", "SUMMARY_KEYS"]
 
 #: the recording's time-series entities and the names of their scalars, in the table's column order
 SERIES = {
@@ -92,7 +102,7 @@ def monitor_series(mon: dict) -> dict[str, np.ndarray]:
 
 
 def run_columns(res) -> dict[str, np.ndarray]:
-    """A :class:`~uuv_mujoco.closed_loop.RunResult`'s logged rows by column (module docstring)."""
+    """A :class:`RunResult`'s logged rows by column (module docstring)."""
     values = state_series(res.t, res.x, res.u1, res.u2, res.pd)
     if res.mon:
         values |= monitor_series(res.mon)
@@ -125,3 +135,234 @@ def run_table(res):
     meta = {"scenario": res.scenario.name, "plant": res.plant, "controller": res.controller,
             "status": res.status, "vehicle": res.vehicle.name}
     return columns_table(run_columns(res), meta)
+
+
+# -- a run's result and its summary ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Which run: scenario, plant, vehicle and controller, how it ended, and the plant's timing."""
+
+    scenario: str
+    plant: str  # "mujoco" or "analytic"
+    vehicle: str
+    controller: str
+    law: str
+    status: str  # "completed", "diverged", "integration failed", "failed", "incomplete"
+    message: str
+    timestep_s: float | None  # None on the analytic model
+    control_period_s: float | None  # likewise
+    integrator: str
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """How well p was kept on p_d: the final and settling metrics of a completed run (None for
+    one that stopped early), or ‖e_p‖ where and when a run stopped (None for a completed one)."""
+
+    tracked: bool
+    final_position_error_m: float | None
+    max_position_error_m: float | None
+    max_position_error_after_settling_m: float | None
+    settling_time_s: float | None
+    settle_band_m: float
+    final_position_m: list | None
+    final_distance_to_target_m: float | None
+    position_error_at_stop_m: float | None
+    stopped_at_s: float | None
+
+
+@dataclass(frozen=True)
+class Theorem1Verdict:
+    """Theorem 1 along a run of the paper's law (:func:`uuv_mujoco.monitors.verdict`): whether
+    (42)'s bound and the assumptions held, the smallest margins, the constants, and what the
+    continuous law asks for at the first row."""
+
+    theorem1: str  # "applicable"
+    bound_holds: bool
+    assumptions_hold: bool
+    min_margin_rho1: float | None
+    min_margin_rho2: float | None
+    min_margin_eq40: float | None
+    margin_eq41: float | None
+    min_margin_bound: float | None
+    ultimate_position_bound_m: float | None
+    c_per_s: float | None
+    start_u1_N: float | None
+    start_u2_Nm: float | None
+    start_demanded_w_radps: float | None
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """The commanded inputs over every control update: peaks, limits, how often outside them."""
+
+    peak_u1_N: float | None
+    u1_min_N: float | None
+    peak_u2_Nm: float | None
+    limits: dict | None  # {"lo": [4], "hi": [4]}
+    saturation_fraction: list | None  # u1, u2x, u2y, u2z
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Simulated and wall-clock time."""
+
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float | None
+
+
+@dataclass(frozen=True)
+class RunSections:
+    """A run's summary in typed sections; ``theorem1`` is None for a controller other than the
+    paper's law (Theorem 1 says nothing of it)."""
+
+    run: RunInfo
+    tracking: Tracking
+    inputs: Inputs
+    theorem1: Theorem1Verdict | None
+    timing: Timing
+
+
+#: the keys of :meth:`RunResult.summary`, in its order
+SUMMARY_KEYS = (
+    "scenario", "plant", "vehicle", "controller", "law", "status", "tracked", "message", "timestep_s",
+    "control_period_s", "integrator", "final_position_error_m", "max_position_error_m",
+    "max_position_error_after_settling_m", "settling_time_s", "settle_band_m", "final_position_m",
+    "final_distance_to_target_m", "position_error_at_stop_m", "stopped_at_s", "theorem1", "bound_holds",
+    "assumptions_hold", "min_margin_rho1", "min_margin_rho2", "min_margin_eq40", "margin_eq41", "min_margin_bound",
+    "ultimate_position_bound_m", "c_per_s", "peak_u1_N", "u1_min_N", "peak_u2_Nm", "limits", "saturation_fraction",
+    "start_u1_N", "start_u2_Nm", "start_demanded_w_radps", "sim_time_s", "wall_time_s", "real_time_factor",
+)
+
+
+@dataclass
+class RunResult:
+    """A closed loop's rows, how it ended, and Theorem 1's monitors along it (paper's law only)."""
+
+    scenario: Scenario
+    plant: str
+    vehicle: VehicleParams
+    t: np.ndarray  # (N,) s
+    x: np.ndarray  # (N, 13): p (m, inertial), q, v (m/s, body), ω (rad/s, body)
+    u1: np.ndarray  # (N,) N, commanded at t_k and held to t_k+1 (before any actuator limit)
+    u2: np.ndarray  # (N, 3) N m, body, likewise
+    pd: np.ndarray  # (N, 3) m, inertial
+    status: str = "completed"  # or "diverged", "integration failed", "failed"
+    message: str = ""
+    wall_time_s: float = 0.0
+    mon: dict = field(default_factory=dict)
+    constants: dict = field(default_factory=dict)
+    peaks: Peaks | None = None
+    #: the last simulated time with a valid state (the log may end earlier)
+    reached_s: float | None = None
+    #: the controller that drove the run, as it names itself (:func:`~uuv_mujoco.control.controller_name`)
+    controller: str = ""
+    #: True when that controller is the paper's law, whose Theorem 1 the monitors check
+    paper_law: bool = True
+    #: the controller object itself (not part of the summary)
+    law_obj: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def law(self) -> str:
+        """"discrete" or "continuous" for the paper's law; the controller's name otherwise."""
+        if not self.paper_law:
+            return self.controller
+        return "continuous" if self.controller.endswith("continuous") else "discrete"
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The run's arrays by column name (:func:`run_columns`)."""
+        return run_columns(self)
+
+    def table(self):
+        """The run's rows as a ``pyarrow.Table`` (:func:`run_table`).
+
+        ``res.table().to_pandas()`` gives a pandas DataFrame, if pandas is installed: it is not a
+        dependency of uuv-mujoco (``pip install pandas``)."""
+        return run_table(self)
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """‖p − p_d‖ = ‖e_p‖ (m)."""
+        return np.linalg.norm(self.x[:, 0:3] - self.pd, axis=1)
+
+    def settling(self) -> tuple[float | None, float | None]:
+        """(settling time, max ‖e_p‖ after it): the earliest time from which ‖e_p‖ stays within
+        the scenario's band to the end of the run; (None, None) if the run ends outside it, or
+        did not complete (it did not reach the end, so nothing is known of "from then on")."""
+        e = self.position_error
+        if not self.completed or len(e) == 0 or e[-1] > self.scenario.settle_band_m:
+            return None, None
+        outside = np.nonzero(e > self.scenario.settle_band_m)[0]
+        k = 0 if len(outside) == 0 else int(outside[-1]) + 1
+        return float(self.t[k]), float(e[k:].max())
+
+    @property
+    def tracked(self) -> bool:
+        """Completed, and both the final ‖e_p‖ and the max ‖e_p‖ after settling within the settle
+        band (:func:`tracked`)."""
+        _, emax = self.settling()
+        e = self.position_error
+        return tracked(self.completed, float(e[-1]) if len(e) else None, emax, self.scenario.settle_band_m)
+
+    def sections(self) -> RunSections:
+        """The run in numbers, in typed sections (:class:`RunSections`): what :meth:`summary` flattens."""
+        from .loop import Peaks
+        from .monitors import verdict
+
+        e = self.position_error
+        ts, emax = self.settling()
+        done = self.completed and len(e) > 0
+        stopped = not self.completed and len(e) > 0
+        sc = self.scenario
+        analytic = self.plant == "analytic"
+        final_pd = sc.trajectory.sample(sc.duration)[0]
+        pk = self.peaks if self.peaks is not None else Peaks.of(self.u1, self.u2, sc.limits)
+        run = RunInfo(sc.name, self.plant, self.vehicle.name, self.controller, self.law, self.status, self.message,
+                      None if analytic else sc.plant.timestep, None if analytic else sc.plant.control_period,
+                      sc.plant.method if analytic else sc.plant.integrator)
+        trk = Tracking(
+            tracked=tracked(self.completed, float(e[-1]) if done else None, emax, sc.settle_band_m),
+            final_position_error_m=float(e[-1]) if done else None,
+            max_position_error_m=float(e.max()) if done else None,
+            max_position_error_after_settling_m=emax,
+            settling_time_s=ts,
+            settle_band_m=sc.settle_band_m,
+            final_position_m=self.x[-1, 0:3].tolist() if done else None,
+            final_distance_to_target_m=float(np.linalg.norm(self.x[-1, 0:3] - final_pd)) if done else None,
+            position_error_at_stop_m=float(e[-1]) if stopped else None,
+            stopped_at_s=float(self.t[-1]) if stopped else None)
+        inputs = Inputs(
+            peak_u1_N=pk.u1_max_abs if len(e) else None,
+            u1_min_N=pk.u1_min if len(e) else None,
+            peak_u2_Nm=pk.u2_max_abs if len(e) else None,
+            limits=None if sc.limits is None else {"lo": list(sc.limits[0]), "hi": list(sc.limits[1])},
+            saturation_fraction=pk.fractions())
+        sim = self.reached_s if self.reached_s is not None else (float(self.t[-1]) if len(e) else 0.0)
+        timing = Timing(sim, self.wall_time_s, sim / self.wall_time_s if self.wall_time_s > 0 else None)
+        th = verdict(self.mon, self.constants, self.completed) if self.paper_law else None
+        return RunSections(run, trk, inputs, th, timing)
+
+    def summary(self) -> dict:
+        """The run in numbers (``summary.json``): :meth:`sections` flattened, in :data:`SUMMARY_KEYS`
+        order. ``status`` says whether the closed loop could be integrated to the end;
+        ``tracked`` (:attr:`tracked`) whether it also tracked p_d. The final and settling
+        metrics are those of a completed run, and None for one that stopped early, which
+        reports instead ``position_error_at_stop_m``: ‖e_p‖ at its last logged state, at
+        ``stopped_at_s``. For a controller other than the paper's law ``theorem1`` says
+        :data:`~uuv_mujoco.monitors.NOT_APPLICABLE` and its verdicts are None."""
+        from .monitors import NOT_APPLICABLE
+
+        s = self.sections()
+        flat = vars(s.run) | vars(s.tracking) | vars(s.inputs) | vars(s.timing)
+        if s.theorem1 is not None:
+            flat |= vars(s.theorem1)
+        else:
+            flat |= {f.name: None for f in fields(Theorem1Verdict)} | {"theorem1": NOT_APPLICABLE}
+        return {k: flat[k] for k in SUMMARY_KEYS}

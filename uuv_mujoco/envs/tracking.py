@@ -119,10 +119,11 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control import check_controller, controller_name
+from ..loop import LoopSpec, checked_input, explosion
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.dynamics import State
 from ..paper.kinematics import quat_from_rotvec, quat_multiply
-from ..plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded
+from ..plant.frames import exploded
 from ..plant.model_file import VEHICLES, vehicle_limits
 from ..plant.mujoco_plant import MujocoPlant, PlantBusyError, PlantError
 from ..scenario import Scenario, load_scenario
@@ -149,10 +150,6 @@ OBS_SIZE = 19
 
 _OFFSET_KEYS = ("position", "attitude", "velocity", "angular_velocity")
 _OPTION_KEYS = ("initial_offset", "estimate_range")
-_EXPLODED = {1: ("p", slice(0, 3), f"|p| beyond {EXPLODED_POSITION_M:g} m"),
-             2: ("q", slice(3, 7), "the quaternion is not a unit quaternion"),
-             3: ("v", slice(7, 10), f"|v| beyond {EXPLODED_SPEED_MPS:g} m/s"),
-             4: ("ω", slice(10, 13), f"|ω| beyond {EXPLODED_RATE_RADPS:g} rad/s")}
 _BIG = 1e300  # MujocoPlant writes an unlimited side of ctrl_limits as ±1e300
 
 
@@ -310,9 +307,10 @@ class TrackingEnv(gym.Env):
         self.plant = MujocoPlant(sc.vehicle, variant=spec.variant, current=spec.current, timestep=spec.timestep,
                                  integrator=spec.integrator, ctrl_limits=sc.limits)
         self.vehicle = self.plant.vehicle
-        self._every = spec.steps_per_control
-        self._dt = spec.control_period
-        self._n = int(round(sc.duration / spec.control_period))  # steps in an episode (checked by Scenario)
+        self._loop = LoopSpec.of(sc)  # the loop run's: its Δ, MuJoCo steps per update and t_k
+        self._every = self._loop.every
+        self._dt = self._loop.period
+        self._n = self._loop.n  # steps in an episode (checked by Scenario)
         try:
             lo, hi = self._resolve_limits()
         except BaseException:
@@ -517,7 +515,7 @@ class TrackingEnv(gym.Env):
         self._input_into(a, trial)  # a refused action changes nothing
         u[:] = trial
         k = self._k + 1
-        t = k * self._dt if k < self._n else self.scenario.duration  # as run: t_k from k, the last at the duration
+        t = self._loop.t_k(k)  # as run: t_k from k, the last at the duration
         try:
             self.plant.step(u[0], u[1:4], nstep=self._every)
         except PlantBusyError:
@@ -530,13 +528,11 @@ class TrackingEnv(gym.Env):
         bad = exploded(x)
         self._traj.sample(t, self._ref)
         if bad:
-            key, where, what = _EXPLODED[bad]
             obs = np.empty(OBS_SIZE)
             ep, _ = _observe(x, self._ref, u, self._inv_scale, self._c_v, self._c_u, obs)
             if np.all(np.isfinite(obs)):
                 self._obs = obs
-            return self._end(f"exploded at t = {t:.6g} s: {what} (max |{key}| = {np.abs(x[where]).max():.3g})",
-                             t, ep)
+            return self._end(f"exploded at t = {t:.6g} s: {explosion(bad, x)}", t, ep)
         obs = np.empty(OBS_SIZE)
         ep, cost = _observe(x, self._ref, u, self._inv_scale, self._c_v, self._c_u, obs)
         self._obs = obs
@@ -597,7 +593,7 @@ class ControllerPolicy:
         self._views = (x[0:3], x[3:7], x[7:10], x[10:13])
         self._xm = np.zeros(13)
         self._mviews = (self._xm[0:3], self._xm[3:7], self._xm[7:10], self._xm[10:13])
-        self._noise = None
+        self._loop = None  # the episode's loop spec when its noise is applied, else None
         self._rng = None
 
     @property
@@ -612,9 +608,9 @@ class ControllerPolicy:
         reset = getattr(self.controller, "reset", None)
         if callable(reset):
             reset()
-        noise = np.repeat(np.asarray(sc.sensor_noise, float), 3)
-        self._noise = noise if self._sensor_noise and np.any(noise > 0.0) else None
-        self._rng = np.random.default_rng(sc.seed)
+        spec = LoopSpec.of(sc)
+        self._loop = spec if self._sensor_noise and spec.noisy else None
+        self._rng = spec.rng()
         self._episode = base.episode
 
     def __call__(self, obs=None) -> np.ndarray:
@@ -623,23 +619,11 @@ class ControllerPolicy:
             raise RuntimeError("the env's episode has ended or not started: reset it before asking for an action")
         if base.episode != self._episode:
             self._new_episode()
-        if self._noise is None:
+        if self._loop is None:
             p, q, v, w = self._views
         else:
-            xm = self._xm
-            xm[:] = base._x
-            e = self._noise * self._rng.standard_normal(9)
-            xm[0:3] += e[0:3]
-            xm[7:13] += e[3:9]
+            self._loop.measure_into(base._x, self._rng, self._xm)  # as run draws it
             p, q, v, w = self._mviews
         u1, u2 = self.controller.evaluate(base._t, base._ref, p, q, v, w)
-        try:
-            u1f = float(u1)
-            u2a = np.asarray(u2, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise TypeError(f"controller {self.name!r} at t = {base._t:.6g} s returned ({u1!r}, {u2!r}): u1 must be "
-                            f"a number and u2 three numbers ({exc})") from None
-        if u2a.shape != (3,):
-            raise TypeError(f"controller {self.name!r} at t = {base._t:.6g} s returned u2 with {u2a.size} entries: "
-                            "it must be three body torques (N m)")
-        return base.input_to_action(u1f, u2a)
+        u1, u2 = checked_input(u1, u2, base._t, self.name)  # a ControllerError (a TypeError) names a wrong answer
+        return base.input_to_action(u1, u2)

@@ -6,7 +6,7 @@ derivatives (:func:`~.trajectory.sample_kernel`), evaluates the continuous law (
 only the (3, 6) Y1 and (3, 23) Y2 of the row in hand (no stack of them over the rows). The
 arithmetic is written out in the order numpy uses in :func:`~.theorem.lyapunov_V`,
 :func:`~.theorem.mismatch_margins` and :func:`~.kinematics.to_body`, so that the monitors agree
-with the row-by-row path (``uuv_mujoco.closed_loop.monitors``) bit for bit wherever numpy's own
+with the row-by-row path (``uuv_mujoco.monitors.monitors_reference``) bit for bit wherever numpy's own
 arithmetic is a plain left-to-right loop (``tests/test_monitor_kernel.py`` says where not).
 
 ==========  ===========================  ====  =====================================================

@@ -47,13 +47,27 @@ from ..paper.trajectory import sample_kernel
 from . import mujoco_log
 from .frames import exploded, paper_state_into
 
-__all__ = ["loop_chunk", "mj_step_address", "DONE", "EXPLODED", "NONFINITE_INPUT", "STEP_FAULT",
-           "CALLBACK_REPLACED", "P_U1_MAX", "P_U1_MIN", "P_U2_MAX", "P_N", "P_SAT", "N_PEAKS"]
+__all__ = ["loop_chunk", "plant_handles", "mj_step_address", "DONE", "EXPLODED", "NONFINITE_INPUT", "STEP_FAULT",
+           "CALLBACK_REPLACED", "P_U1_MAX", "P_U1_MIN", "P_U2_MAX", "P_N", "P_SAT", "N_PEAKS",
+           "S_N", "S_EVERY", "S_LOG_EVERY", "S_TRAJ_KIND", "S_LIMITED", "N_SPEC_I",
+           "F_PERIOD", "F_DURATION", "F_LO", "F_HI", "F_NOISE", "N_SPEC_F",
+           "A_STEP", "A_MODEL", "A_DATA", "A_LAW", "A_CB_WORD", "A_CB_OURS", "N_ADDR"]
 
 DONE, EXPLODED, NONFINITE_INPUT, STEP_FAULT, CALLBACK_REPLACED = 0, 1, 2, 3, 4
 # peaks: max |u1|, min u1, max |u2_i|, updates counted, saturation counts (4)
 P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT = 0, 1, 2, 3, 4
 N_PEAKS = 8
+# the loop's spec (uuv_mujoco.loop.LoopSpec.packed): integers: n, MuJoCo steps per update, log
+# stride, the trajectory kernel's kind, limits on (1) or off (0) ...
+S_N, S_EVERY, S_LOG_EVERY, S_TRAJ_KIND, S_LIMITED = 0, 1, 2, 3, 4
+N_SPEC_I = 5
+# ... and floats: Δ (s), the duration (s), lo (4), hi (4) of (u1 N, u2 N m), σ of the noise (9: p, v, ω per axis)
+F_PERIOD, F_DURATION, F_LO, F_HI, F_NOISE = 0, 1, 2, 6, 10
+N_SPEC_F = 19
+# addresses (plant_handles): mj_step, mjModel*, mjData*, the law's C function, MuJoCo's
+# mjcb_passive global (0: not readable from the loop) and the callback that must be in it
+A_STEP, A_MODEL, A_DATA, A_LAW, A_CB_WORD, A_CB_OURS = 0, 1, 2, 3, 4, 5
+N_ADDR = 6
 
 
 @intrinsic
@@ -100,15 +114,36 @@ def _load_word(typingctx, addr):
     return sig, codegen
 
 
+def plant_handles(h: dict, law_fn: int) -> tuple[np.ndarray, tuple]:
+    """(addresses ``A_*``, the plant's arrays (qpos, qvel, ctrl, actuator indices, warning
+    counters, passive status)) for :func:`loop_chunk`, from
+    :meth:`~uuv_mujoco.plant.mujoco_plant.MujocoPlant.native_handles` ``h`` and the law's address."""
+    addr = np.zeros(N_ADDR, np.int64)
+    addr[A_STEP], addr[A_MODEL], addr[A_DATA], addr[A_LAW] = h["step_fn"], h["m"], h["d"], law_fn
+    addr[A_CB_WORD], addr[A_CB_OURS] = h["cb_addr"], h["cb_ours"]
+    return addr, (h["qpos"], h["qvel"], h["ctrl"], h["act"], h["warnings"], h["pstatus"])
+
+
 @nb.njit(nogil=True, cache=True)
-def loop_chunk(step_fn, m, d, law_fn, law_buf, qpos, qvel, ctrl, act, warnings, pstatus, cb_addr, cb_ours,
-               traj_kind, traj_prm, k0, k1, n, period, duration, every, log_every, noise, z,
-               limited, lo, hi, peaks, t, x, u, pd, row):
+def loop_chunk(addr, mj, law_buf, traj_prm, spec_i, spec_f, k0, k1, z, log, row):
     """Control updates k0 ≤ k < k1 of a run of n + 1 (module docstring); returns (code, k, row, bad).
 
-    ``z`` (k1 − k0, 9) are the standard normals of those updates (or shape (0, 9) without noise),
-    scaled by ``noise`` (9: p, v, ω per axis). Rows go to ``t, x, u, pd`` from ``row`` on.
+    ``addr`` and ``mj`` are the plant's (:func:`plant_handles`), ``law_buf`` the law's buffer,
+    ``traj_prm`` the trajectory kernel's parameters, ``spec_i``/``spec_f`` the loop's spec
+    (``S_*``, ``F_*``: :meth:`uuv_mujoco.loop.LoopSpec.packed`). ``z`` (k1 − k0, 9) are the
+    standard normals of those updates (or shape (0, 9) without noise), scaled by the spec's σ.
+    Rows go to ``log`` = (t, x, u, pd, peaks) from ``row`` on; ``peaks`` (``P_*``) is updated.
     """
+    step_fn, m, d, law_fn = addr[A_STEP], addr[A_MODEL], addr[A_DATA], addr[A_LAW]
+    cb_addr, cb_ours = addr[A_CB_WORD], addr[A_CB_OURS]
+    qpos, qvel, ctrl, act, warnings, pstatus = mj
+    t, x, u, pd, peaks = log
+    n, every, log_every, traj_kind = spec_i[S_N], spec_i[S_EVERY], spec_i[S_LOG_EVERY], spec_i[S_TRAJ_KIND]
+    limited = spec_i[S_LIMITED] != 0
+    period, duration = spec_f[F_PERIOD], spec_f[F_DURATION]
+    lo = spec_f[F_LO:F_LO + 4]
+    hi = spec_f[F_HI:F_HI + 4]
+    noise = spec_f[F_NOISE:F_NOISE + 9]
     xk = np.zeros(13)
     xm = np.zeros(13)
     sample = np.zeros((4, 3))

@@ -1,0 +1,401 @@
+"""One control loop's specification and one run's log, shared by every loop that steps the MuJoCo plant.
+
+:class:`LoopSpec` says how a scenario's loop runs: the control period Δ, the MuJoCo steps per
+update, the update count, the log stride, the actuator limits and the sensor noise. Its rules
+are the loop's: t_k (:meth:`LoopSpec.t_k`), the measured state (:meth:`LoopSpec.measure_into`)
+and the packed form the compiled loop reads (:meth:`LoopSpec.packed`). :class:`RunLog` holds
+what a run keeps: the logged rows, their hand-over to a sink in blocks, the input peaks
+(:class:`Peaks`) and the words of a stop (:func:`explosion`). The Python loop and the native
+driver of :func:`uuv_mujoco.closed_loop.run`, :class:`uuv_mujoco.envs.TrackingEnv` and
+:class:`uuv_mujoco.envs.ControllerPolicy` all use them, so the four give the same t_k, the
+same noise draws, the same checks of a controller's answer and the same messages.
+
+==========  =================  =====  ==========================================================
+symbol      code name          unit   meaning
+==========  =================  =====  ==========================================================
+Δ           ``period``         s      control period: the input is held over it
+—           ``every``          —      MuJoCo steps per control update (Δ / timestep)
+n           ``n``              —      control updates after the first (t_n is the duration)
+t_k         :meth:`t_k`        s      k·Δ for k < n, the duration at k = n (n·Δ to 1e-9)
+σ           ``noise``          m, …   (9,) the noise's standard deviation on p (m), v (m/s),
+                                      ω (rad/s), per axis
+==========  =================  =====  ==========================================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .control import ControllerError
+from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS
+
+__all__ = ["LoopSpec", "RunLog", "Peaks", "checked_input", "explosion", "raised", "python_loop", "native_loop",
+           "NATIVE_CHUNK", "NATIVE_CHUNK_MIN"]
+
+
+@dataclass(frozen=True, eq=False)
+class LoopSpec:
+    """How a scenario's control loop runs on the MuJoCo plant (module docstring)."""
+
+    period: float  # Δ, s
+    every: int  # MuJoCo steps per update
+    n: int  # updates after the first
+    duration: float  # s
+    log_every: int  # a row every log_every updates (and at the last)
+    limits: tuple | None  # ((lo u1, u2x, u2y, u2z), (hi …)) in N, N m, or None
+    noise: np.ndarray = field(repr=False)  # (9,) σ of p, v, ω per axis
+    seed: int | None = None
+
+    @classmethod
+    def of(cls, sc) -> LoopSpec:
+        """The loop of scenario ``sc`` (its plant's timing, its limits, its noise and seed)."""
+        p = sc.plant
+        return cls(period=p.control_period, every=p.steps_per_control, n=int(round(sc.duration / p.control_period)),
+                   duration=sc.duration, log_every=sc.log_every, limits=sc.limits,
+                   noise=np.repeat(np.asarray(sc.sensor_noise, float), 3), seed=sc.seed)
+
+    def t_k(self, k: int) -> float:
+        """t_k: k·Δ, and the duration at the last update (n·Δ is the duration to 1e-9, checked
+        by :meth:`~uuv_mujoco.scenario.Scenario.check_runnable`)."""
+        return k * self.period if k < self.n else self.duration
+
+    @property
+    def noisy(self) -> bool:
+        return bool(np.any(self.noise > 0.0))
+
+    def rng(self) -> np.random.Generator:
+        """The noise's generator, seeded by the scenario's ``seed`` (nine normals per update)."""
+        return np.random.default_rng(self.seed)
+
+    def measure_into(self, xk: np.ndarray, rng: np.random.Generator, xm: np.ndarray) -> None:
+        """xm = xk with the noise added to p, v, ω: nine normals drawn from ``rng`` (q is exact)."""
+        xm[:] = xk
+        e = self.noise * rng.standard_normal(9)
+        xm[0:3] += e[0:3]
+        xm[7:13] += e[3:9]
+
+    def packed(self, traj_kind: int) -> tuple[np.ndarray, np.ndarray]:
+        """(int64 ``S_*``, float64 ``F_*``): the spec as the compiled loop reads it
+        (:func:`~uuv_mujoco.plant.native_loop.loop_chunk`), with the trajectory's kernel kind."""
+        from .plant import native_loop as nl
+
+        si = np.zeros(nl.N_SPEC_I, np.int64)
+        si[nl.S_N], si[nl.S_EVERY], si[nl.S_LOG_EVERY] = self.n, self.every, self.log_every
+        si[nl.S_TRAJ_KIND], si[nl.S_LIMITED] = traj_kind, self.limits is not None
+        sf = np.zeros(nl.N_SPEC_F)
+        sf[nl.F_PERIOD], sf[nl.F_DURATION] = self.period, self.duration
+        sf[nl.F_LO:nl.F_LO + 4] = self.limits[0] if self.limits is not None else (-math.inf,) * 4
+        sf[nl.F_HI:nl.F_HI + 4] = self.limits[1] if self.limits is not None else (math.inf,) * 4
+        sf[nl.F_NOISE:nl.F_NOISE + 9] = self.noise
+        return si, sf
+
+
+def checked_input(u1, u2, tk: float, name: str):
+    """(u1, u2) as a float and a 3-vector; a wrongly shaped answer of controller ``name`` at
+    ``tk`` is the controller's error (:class:`~uuv_mujoco.control.ControllerError`), named."""
+    if type(u1) is float and type(u2) is np.ndarray and u2.shape == (3,):
+        return u1, u2  # the fast path: the paper's law answers exactly so
+    try:
+        u1f = float(u1)
+        u2a = np.asarray(u2, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ControllerError(f"controller {name!r} at t = {tk:.6g} s returned ({u1!r}, {u2!r}): "
+                              f"u1 must be a number and u2 three numbers ({exc})") from None
+    if u2a.shape != (3,):
+        raise ControllerError(f"controller {name!r} at t = {tk:.6g} s returned u2 with {u2a.size} "
+                              "entries: it must be three body torques (N m)")
+    return u1f, u2a
+
+
+#: code of :func:`~uuv_mujoco.plant.frames.exploded` → (quantity, its slice of x, what is wrong)
+_EXPLODED = {1: ("p", slice(0, 3), f"|p| beyond {EXPLODED_POSITION_M:g} m"),
+             2: ("q", slice(3, 7), "the quaternion is not a unit quaternion"),
+             3: ("v", slice(7, 10), f"|v| beyond {EXPLODED_SPEED_MPS:g} m/s"),
+             4: ("ω", slice(10, 13), f"|ω| beyond {EXPLODED_RATE_RADPS:g} rad/s")}
+
+
+def explosion(bad: int, xk: np.ndarray) -> str:
+    """What is wrong with a state ``xk`` that :func:`~uuv_mujoco.plant.frames.exploded` gave code
+    ``bad``, and its size: ``"|v| beyond 1e+03 m/s (max |v| = 2.1e+03)"``."""
+    key, where, what = _EXPLODED[bad]
+    return f"{what} (max |{key}| = {np.abs(xk[where]).max():.3g})"
+
+
+class Peaks:
+    """Input extremes over every control update (the log may keep only some of them), and how
+    often each commanded input lay outside the scenario's limits (the plant then clamps it)."""
+
+    def __init__(self, limits=None):
+        self.u1_max_abs = 0.0
+        self.u1_min = math.inf
+        self.u2_max_abs = 0.0
+        self.n = 0
+        self.saturated = [0, 0, 0, 0]
+        self.lo, self.hi = limits if limits is not None else ((-math.inf,) * 4, (math.inf,) * 4)
+        self.limited = limits is not None
+
+    def add(self, u1, u2):
+        self.n += 1
+        if self.limited:
+            for k, u in enumerate((u1, u2[0], u2[1], u2[2])):
+                if u < self.lo[k] or u > self.hi[k]:
+                    self.saturated[k] += 1
+        a = abs(u1)
+        if a > self.u1_max_abs:
+            self.u1_max_abs = a
+        if u1 < self.u1_min:
+            self.u1_min = u1
+        b = max(abs(u2[0]), abs(u2[1]), abs(u2[2]))
+        if b > self.u2_max_abs:
+            self.u2_max_abs = b
+
+    def packed(self) -> np.ndarray:
+        """These peaks as the compiled loop's array (``P_*`` of :mod:`~uuv_mujoco.plant.native_loop`),
+        which it updates as :meth:`add` does."""
+        from .plant import native_loop as nl
+
+        pk = np.zeros(nl.N_PEAKS)
+        pk[nl.P_U1_MAX], pk[nl.P_U1_MIN], pk[nl.P_U2_MAX] = self.u1_max_abs, self.u1_min, self.u2_max_abs
+        pk[nl.P_N] = self.n
+        pk[nl.P_SAT:nl.P_SAT + 4] = self.saturated
+        return pk
+
+    def unpack(self, pk: np.ndarray) -> None:
+        """Take the compiled loop's array ``pk`` (:meth:`packed`) back."""
+        from .plant import native_loop as nl
+
+        self.u1_max_abs, self.u1_min, self.u2_max_abs = (float(pk[nl.P_U1_MAX]), float(pk[nl.P_U1_MIN]),
+                                                         float(pk[nl.P_U2_MAX]))
+        self.n = int(pk[nl.P_N])
+        self.saturated = [int(c) for c in pk[nl.P_SAT:nl.P_SAT + 4]]
+
+    @classmethod
+    def of(cls, u1: np.ndarray, u2: np.ndarray, limits=None) -> Peaks:
+        p = cls(limits)
+        if len(u1):
+            p.u1_max_abs, p.u1_min, p.u2_max_abs = float(np.abs(u1).max()), float(u1.min()), float(np.abs(u2).max())
+            p.n = len(u1)
+            u = np.c_[u1, u2]
+            p.saturated = [int(np.sum((u[:, k] < p.lo[k]) | (u[:, k] > p.hi[k]))) for k in range(4)]
+        return p
+
+    def fractions(self) -> list[float] | None:
+        """Fraction of control updates with u1, u2x, u2y, u2z outside the limits (None: no limits)."""
+        if not self.limited or self.n == 0:
+            return None
+        return [c / self.n for c in self.saturated]
+
+
+class RunLog:
+    """A run's logged rows (t, x, u = [u1, u2], p_d), their hand-over to ``sink`` in blocks of
+    about ``block_s`` simulated seconds, and the input peaks over every update.
+
+    Room for every row the spec can log: one every ``log_every`` updates, the final state, and
+    one for the state at a failure."""
+
+    def __init__(self, spec: LoopSpec, log_period: float, sink=None, block_s: float = 10.0):
+        rows = spec.n // spec.log_every + 3
+        self.t = np.zeros(rows)
+        self.x = np.zeros((rows, 13))
+        self.u = np.zeros((rows, 4))
+        self.pd = np.zeros((rows, 3))
+        self.row = 0  # rows written
+        self.sent = 0  # rows handed to the sink
+        self.sink = sink
+        self.block = max(1, int(round(block_s / log_period)))
+        self.peaks = Peaks(spec.limits)
+
+    def state(self, tk: float, xk: np.ndarray, pdk: np.ndarray) -> None:
+        """Log the state at t_k without an input (a run that stops there: u stays 0)."""
+        r = self.row
+        self.t[r], self.x[r], self.pd[r] = tk, xk, pdk
+        self.row = r + 1
+
+    def full(self, tk: float, xk: np.ndarray, pdk: np.ndarray, u1: float, u2) -> None:
+        """Log the state at t_k and the input commanded there."""
+        r = self.row
+        self.t[r], self.x[r], self.pd[r] = tk, xk, pdk
+        self.u[r, 0], self.u[r, 1:] = u1, u2
+        self.row = r + 1
+
+    @property
+    def due(self) -> bool:
+        """A block of rows waits for the sink."""
+        return self.sink is not None and self.row - self.sent >= self.block
+
+    def hand_over(self) -> None:
+        """Give the sink the rows it has not had (``sink.rows(t, x, u1, u2, pd)``)."""
+        if self.sink is not None and self.row > self.sent:
+            a, b = self.sent, self.row
+            self.sink.rows(self.t[a:b], self.x[a:b], self.u[a:b, 0], self.u[a:b, 1:], self.pd[a:b])
+            self.sent = b
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        """(t, x, u1, u2, p_d) of the rows written."""
+        r = self.row
+        return self.t[:r], self.x[:r], self.u[:r, 0], self.u[:r, 1:], self.pd[:r]
+
+
+def raised(exc: Exception, ctrl, name: str, t: float) -> Exception:
+    """What a user's ``evaluate`` (controller ``name``) raising ``exc`` at ``t`` becomes: a
+    ControllerError naming the controller and the time (the user's traceback is its cause); the
+    package's own laws' errors are the package's and go on as they are."""
+    if type(ctrl).__module__.split(".", 1)[0] == "uuv_mujoco":
+        return exc
+    return ControllerError(f"controller {name!r} raised at t = {t:.6g} s: {type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())}")
+
+
+def python_loop(plant, spec: LoopSpec, traj, ctrl, name: str, log: RunLog, progress=None):
+    """The control updates in Python: any controller of the protocol (``name`` as it names
+    itself), on ``plant``, into ``log``; returns (status, message, t_k of the last update).
+
+    At update k: read x, stop if it exploded (logging it), sample p_d at t_k, measure x (with
+    the spec's noise), evaluate the law, check its answer, log the row every ``log_every``
+    updates, at the last and at a non-finite input (then stop), count the peaks, and step the
+    plant ``every`` times with the input held."""
+    from .plant.frames import exploded
+    from .plant.mujoco_plant import MujocoFatalError, PlantError
+
+    n, every, log_every = spec.n, spec.every, spec.log_every
+    noisy = spec.noisy
+    rng = spec.rng()
+    xk = np.zeros(13)
+    xm = np.zeros(13)  # what the controller measures
+    sample = np.zeros((4, 3))
+    peaks = log.peaks
+    tick = max(1, n // 100)
+    status, message = "completed", ""
+    for k in range(n + 1):
+        tk = spec.t_k(k)
+        plant.read_into(xk)
+        bad = exploded(xk)
+        if bad:
+            log.state(tk, xk, traj.sample(tk, sample)[0])
+            status, message = "diverged", f"the state exploded at t = {tk:.6g} s: {explosion(bad, xk)}"
+            break
+        try:
+            traj.sample(tk, sample)
+            if noisy:
+                spec.measure_into(xk, rng, xm)
+                u1, u2 = ctrl.evaluate(tk, sample, xm[0:3], xm[3:7], xm[7:10], xm[10:13])
+            else:
+                u1, u2 = ctrl.evaluate(tk, sample, xk[0:3], xk[3:7], xk[7:10], xk[10:13])
+        except ArithmeticError as exc:  # the law's arithmetic broke down: the run stops here, said so
+            log.state(tk, xk, sample[0])
+            status, message = "diverged", f"controller {name!r} raised at t = {tk:.6g} s: " \
+                                          f"{type(exc).__name__}: {exc}"
+            break
+        except Exception as exc:  # the user's bug: it stops the command, named
+            err = raised(exc, ctrl, name, tk)
+            if err is exc:
+                raise
+            raise err from exc
+        u1, u2 = checked_input(u1, u2, tk, name)
+        finite = math.isfinite(u1) and math.isfinite(u2[0]) and math.isfinite(u2[1]) and math.isfinite(u2[2])
+        if k % log_every == 0 or k == n or not finite:  # the final state is always logged
+            log.full(tk, xk, sample[0], u1, u2)
+        if not finite:
+            status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+            break
+        peaks.add(u1, u2)
+        if k == n:
+            break
+        try:
+            plant.step(u1, u2, nstep=every)
+        except PlantError as exc:
+            status, message = "failed" if isinstance(exc, MujocoFatalError) else "diverged", str(exc)
+            break
+        if progress is not None and k % tick == 0:
+            progress(tk)
+        if log.due:
+            log.hand_over()
+    log.hand_over()
+    return status, message, tk
+
+
+#: control updates per call into the native loop when nothing asks for more frequent returns
+NATIVE_CHUNK = 1 << 16
+#: the fewest updates per call when a progress callback asks for returns (about 1 % of the run):
+#: each return costs some 30 µs holding the GIL, which runs on threads of a study share
+NATIVE_CHUNK_MIN = 512
+
+
+def native_loop(plant, spec: LoopSpec, traj, native, log: RunLog, progress=None):
+    """The control updates in the compiled loop (:func:`~uuv_mujoco.plant.native_loop.loop_chunk`),
+    in chunks between which the progress callback and the sink are served; the same rows as
+    :func:`python_loop`. ``native`` is the law's checked compiled form (address, buffer, finish)."""
+    from .paper.native_abi import short_buffer_need
+    from .plant import native_loop as nl
+    from .plant.mujoco_plant import PlantError
+
+    address, buf, finish = native
+    n = spec.n
+    h = plant.native_handles()
+    addr, mj = nl.plant_handles(h, address)
+    traj_kind, traj_prm = traj.native()
+    spec_i, spec_f = spec.packed(traj_kind)
+    pk = log.peaks.packed()
+    arrays = (log.t, log.x, log.u, log.pd, pk)
+    chunk = NATIVE_CHUNK
+    if progress is not None:
+        chunk = min(chunk, max(NATIVE_CHUNK_MIN, n // 100))
+    if log.sink is not None:
+        chunk = min(chunk, log.block * spec.log_every)
+    noisy = spec.noisy
+    rng = spec.rng()
+    no_noise = np.zeros((0, 9))
+    status, message = "completed", ""
+    k = 0
+    tk = 0.0
+    while k <= n:
+        k1 = min(n + 1, k + chunk)
+        z = rng.standard_normal((k1 - k, 9)) if noisy else no_noise
+        code, k_end, row, bad = plant.run_native(nl.loop_chunk, addr, mj, buf, traj_prm, spec_i, spec_f, k, k1, z,
+                                                 arrays, log.row)
+        log.row = row
+        tk = spec.t_k(k_end)
+        if code == nl.EXPLODED:
+            status, message = "diverged", f"the state exploded at t = {tk:.6g} s: {explosion(bad, log.x[row - 1])}"
+        elif code == nl.NONFINITE_INPUT:
+            need = short_buffer_need(log.u[row - 1], buf.size)
+            if need is None:
+                status, message = "diverged", f"the controller's input is not finite at t = {tk:.6g} s"
+            else:  # the law refused a short buffer (native_abi.signal_short_buffer): it computed nothing
+                log.u[row - 1] = math.nan
+                status, message = "failed", (f"the controller's compiled law needs a buffer of {need} float64, "
+                                             f"its native() gave {buf.size}: it computed nothing at t = {tk:.6g} s")
+        elif code == nl.STEP_FAULT:
+            try:
+                plant.raise_fault(tk)
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+        elif code == nl.CALLBACK_REPLACED:
+            try:
+                plant.step_checks()
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+        if code != nl.DONE:
+            break
+        if k1 == n + 1:
+            tk = spec.duration
+            break
+        k = k1
+        if h["cb_addr"] == 0:  # MuJoCo's global could not be read from the loop: check between chunks
+            try:
+                plant.step_checks()
+            except PlantError as exc:
+                status, message = "diverged", str(exc)
+                break
+        if progress is not None:
+            progress((k - 1) * spec.period)
+        if log.due:
+            log.hand_over()
+    log.hand_over()
+    if finish is not None:
+        finish(buf)
+    log.peaks.unpack(pk)
+    return status, message, tk
