@@ -14,6 +14,7 @@ from uuv_mujoco.envs import ControllerPolicy, TrackingEnv
 from uuv_mujoco.loop import LoopSpec, Peaks, RunLog, explosion
 from uuv_mujoco.monitors import NOT_APPLICABLE
 from uuv_mujoco.plant import native_loop as nl
+from uuv_mujoco.plant.frames import EXPLODED_SPEED_MPS
 
 
 def test_t_k_is_k_periods_and_the_duration_at_the_last_update():
@@ -76,8 +77,8 @@ def test_the_log_hands_rows_over_in_blocks_and_the_rest_at_the_end():
 def test_an_explosion_reads_the_same_in_a_run_and_in_the_env():
     x = np.zeros(13)
     x[3] = 1.0
-    x[8] = -2500.0
-    assert explosion(3, x) == "|v| beyond 1e+03 m/s (max |v| = 2.5e+03)"
+    x[8] = -2.5 * EXPLODED_SPEED_MPS
+    assert explosion(3, x) == f"|v| beyond {EXPLODED_SPEED_MPS:g} m/s (max |v| = {2.5 * EXPLODED_SPEED_MPS:.3g})"
     env = TrackingEnv("default", action_mode="raw")
     try:
         env.reset()
