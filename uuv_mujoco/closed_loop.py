@@ -36,16 +36,13 @@ dispatches: it loads the scenario, builds the plant and the controller, and pick
 
 from __future__ import annotations
 
-import math
 import time
-from types import SimpleNamespace
 
 import numpy as np
 
 from .control import ControllerError, check_controller, controller_name, is_paper_law
-from .loop import LoopSpec, Peaks, RunLog, checked_input, native_loop, python_loop, raised
+from .loop import LoopSpec, Peaks, RunLog, analytic_loop, native_loop, python_loop, raised
 from .monitors import NOT_APPLICABLE, monitors, monitors_reference
-from .paper.fast import vector_field_kernel
 from .paper.native_abi import checked_native
 from .plant.model_file import load_vehicle
 from .plant.mujoco_plant import MujocoPlant
@@ -183,8 +180,6 @@ def _native_law(ctrl):
 
 
 def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
-    from scipy.integrate import solve_ivp  # here: a MuJoCo run does not need scipy.integrate (0.3 s to import)
-
     if any(sc.sensor_noise):
         raise ValueError("sensor noise needs the MuJoCo plant: the analytic model integrates the continuous law "
                          "in an adaptive integrator, where sampled noise has no meaning")
@@ -194,79 +189,8 @@ def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
     ctrl = sc.make_controller(veh, "analytic") if controller is None else controller
     about: dict = {}
     _prepare(ctrl, about)
-    M, J, h, g = veh.M, veh.J, veh.h, veh.g
-    sample = np.zeros((4, 3))
-    lo, hi = (None, None) if sc.limits is None else (np.array(sc.limits[0]), np.array(sc.limits[1]))
-    dx = np.zeros(13)
-    xq = np.zeros(13)
-    traj = sc.trajectory
-    last = [0.0]
-    reached = [0.0]
-    step = sc.duration / 100
-
-    def f(t, x):
-        reached[0] = max(reached[0], t)
-        xq[:] = x
-        xq[3:7] /= math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
-        traj.sample(t, sample)
-        try:
-            u1, u2 = ctrl.evaluate(t, sample, xq[0:3], xq[3:7], xq[7:10], xq[10:13])
-        except ArithmeticError:
-            raise
-        except Exception as exc:  # the user's bug: it stops the command, named
-            err = raised(exc, ctrl, about["controller"], t)
-            if err is exc:
-                raise
-            raise err from exc
-        u1, u2 = checked_input(u1, u2, t, about["controller"])
-        if lo is not None:  # the scenario's limits, as MuJoCo's ctrlrange clamps them
-            u1 = min(max(u1, lo[0]), hi[0])
-            u2 = np.clip(u2, lo[1:], hi[1:])
-        vector_field_kernel(x, u1, u2, M, J, h, g, dx)
-        if progress is not None and t - last[0] >= step:
-            last[0] = t
-            progress(t)
-        return dx.copy()
-
-    spec = sc.plant
-    # the grid ends at the duration whatever the log period: the final state is always logged
-    t_eval = np.linspace(0.0, sc.duration, max(1, int(round(sc.duration / sc.log_period))) + 1)
-    failed = None
-    try:
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(f, (0.0, sc.duration), sc.initial.to_array(), method=spec.method, t_eval=t_eval,
-                            rtol=spec.rtol, atol=spec.atol)
-    except ArithmeticError as exc:  # the law's arithmetic broke down inside the integrator
-        failed = f"controller {about['controller']!r} raised at t = {reached[0]:.6g} s: {type(exc).__name__}: {exc}"
-        sol = SimpleNamespace(success=True, t=np.zeros(0), y=np.zeros((13, 0)), message="")
-    status, message = "completed", ""
-    xs = sol.y.T.copy()
-    if failed is not None:
-        status, message = "diverged", failed
-    elif not sol.success:
-        status = "integration failed"
-        message = f"scipy {spec.method} (rtol {spec.rtol:g}) stopped at t = {reached[0]:.6g} s: {sol.message}"
-    finite = np.all(np.isfinite(xs), axis=1)
-    if not np.all(finite):
-        cut = int(np.argmin(finite))
-        xs, sol_t = xs[:cut], sol.t[:cut]
-        status, message = "diverged", f"non-finite state at t = {sol.t[cut]:.6g} s"
-    else:
-        sol_t = sol.t
-    xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
-    u = np.zeros((len(sol_t), 4))
-    pd = np.zeros((len(sol_t), 3))
-    for k, (tk, xk) in enumerate(zip(sol_t, xs)):
-        traj.sample(tk, sample)
-        pd[k] = sample[0]
-        try:
-            with np.errstate(all="ignore"):
-                u1, u2 = checked_input(*ctrl.evaluate(tk, sample, xk[0:3], xk[3:7], xk[7:10], xk[10:13]), tk,
-                                       about["controller"])
-        except ArithmeticError:
-            u1, u2 = math.nan, np.full(3, math.nan)  # what the law asked for there is not a number
-        u[k, 0], u[k, 1:] = u1, u2
-    res = RunResult(sc, "analytic", veh, np.asarray(sol_t), xs, u[:, 0], u[:, 1:], pd, status, message, **about)
-    res.reached_s = float(sol_t[-1]) if status == "completed" else reached[0]
+    t, xs, u, pd, status, message, reached = analytic_loop(sc, veh, ctrl, about["controller"], progress)
+    res = RunResult(sc, "analytic", veh, t, xs, u[:, 0], u[:, 1:], pd, status, message, **about)
+    res.reached_s = reached
     res.law_obj = ctrl
     return res

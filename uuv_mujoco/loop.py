@@ -1,14 +1,16 @@
-"""One control loop's specification and one run's log, shared by every loop that steps the MuJoCo plant.
+"""The control loops of a run, with one loop specification and one run log that they share.
 
 :class:`LoopSpec` says how a scenario's loop runs: the control period Δ, the MuJoCo steps per
 update, the update count, the log stride, the actuator limits and the sensor noise. Its rules
 are the loop's: t_k (:meth:`LoopSpec.t_k`), the measured state (:meth:`LoopSpec.measure_into`)
 and the packed form the compiled loop reads (:meth:`LoopSpec.packed`). :class:`RunLog` holds
 what a run keeps: the logged rows, their hand-over to a sink in blocks, the input peaks
-(:class:`Peaks`) and the words of a stop (:func:`explosion`). The Python loop and the native
-driver of :func:`uuv_mujoco.closed_loop.run`, :class:`uuv_mujoco.envs.TrackingEnv` and
-:class:`uuv_mujoco.envs.ControllerPolicy` all use them, so the four give the same t_k, the
-same noise draws, the same checks of a controller's answer and the same messages.
+(:class:`Peaks`) and the words of a stop (:func:`explosion`). The loops themselves are here
+too: :func:`python_loop` and :func:`native_loop` on the MuJoCo plant, :func:`analytic_loop` on
+the analytic model. The two MuJoCo loops of :func:`uuv_mujoco.closed_loop.run`,
+:class:`uuv_mujoco.envs.TrackingEnv` and :class:`uuv_mujoco.envs.ControllerPolicy` all use
+them, so the four give the same t_k, the same noise draws, the same checks of a controller's
+answer and the same messages.
 
 ==========  =================  =====  ==========================================================
 symbol      code name          unit   meaning
@@ -26,13 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
 from .control import ControllerError
 from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS
 
-__all__ = ["LoopSpec", "RunLog", "Peaks", "checked_input", "explosion", "raised", "python_loop", "native_loop",
+__all__ = ["LoopSpec", "RunLog", "Peaks", "checked_input", "explosion", "raised", "python_loop", "native_loop", "analytic_loop",
            "NATIVE_CHUNK", "NATIVE_CHUNK_MIN"]
 
 
@@ -399,3 +402,87 @@ def native_loop(plant, spec: LoopSpec, traj, native, log: RunLog, progress=None)
         finish(buf)
     log.peaks.unpack(pk)
     return status, message, tk
+
+
+def analytic_loop(sc, veh, ctrl, name: str, progress=None):
+    """(1)-(5) with controller ``ctrl`` (``name``) evaluated inside scipy's integrator (the
+    scenario's method and tolerances), the scenario's limits clamping the input as MuJoCo's
+    ``ctrlrange`` does; the rows at every log period and at the duration, with the input the law
+    asks for there. Returns (t, x, u = [u1, u2], p_d, status, message, the last time reached)."""
+    from scipy.integrate import solve_ivp  # here: a MuJoCo run does not need scipy.integrate (0.3 s to import)
+
+    from .paper.fast import vector_field_kernel
+
+    M, J, h, g = veh.M, veh.J, veh.h, veh.g
+    sample = np.zeros((4, 3))
+    lo, hi = (None, None) if sc.limits is None else (np.array(sc.limits[0]), np.array(sc.limits[1]))
+    dx = np.zeros(13)
+    xq = np.zeros(13)
+    traj = sc.trajectory
+    last = [0.0]
+    reached = [0.0]
+    step = sc.duration / 100
+
+    def f(t, x):
+        reached[0] = max(reached[0], t)
+        xq[:] = x
+        xq[3:7] /= math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
+        traj.sample(t, sample)
+        try:
+            u1, u2 = ctrl.evaluate(t, sample, xq[0:3], xq[3:7], xq[7:10], xq[10:13])
+        except ArithmeticError:
+            raise
+        except Exception as exc:  # the user's bug: it stops the command, named
+            err = raised(exc, ctrl, name, t)
+            if err is exc:
+                raise
+            raise err from exc
+        u1, u2 = checked_input(u1, u2, t, name)
+        if lo is not None:  # the scenario's limits, as MuJoCo's ctrlrange clamps them
+            u1 = min(max(u1, lo[0]), hi[0])
+            u2 = np.clip(u2, lo[1:], hi[1:])
+        vector_field_kernel(x, u1, u2, M, J, h, g, dx)
+        if progress is not None and t - last[0] >= step:
+            last[0] = t
+            progress(t)
+        return dx.copy()
+
+    spec = sc.plant
+    # the grid ends at the duration whatever the log period: the final state is always logged
+    t_eval = np.linspace(0.0, sc.duration, max(1, int(round(sc.duration / sc.log_period))) + 1)
+    failed = None
+    try:
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(f, (0.0, sc.duration), sc.initial.to_array(), method=spec.method, t_eval=t_eval,
+                            rtol=spec.rtol, atol=spec.atol)
+    except ArithmeticError as exc:  # the law's arithmetic broke down inside the integrator
+        failed = f"controller {name!r} raised at t = {reached[0]:.6g} s: {type(exc).__name__}: {exc}"
+        sol = SimpleNamespace(success=True, t=np.zeros(0), y=np.zeros((13, 0)), message="")
+    status, message = "completed", ""
+    xs = sol.y.T.copy()
+    if failed is not None:
+        status, message = "diverged", failed
+    elif not sol.success:
+        status = "integration failed"
+        message = f"scipy {spec.method} (rtol {spec.rtol:g}) stopped at t = {reached[0]:.6g} s: {sol.message}"
+    finite = np.all(np.isfinite(xs), axis=1)
+    if not np.all(finite):
+        cut = int(np.argmin(finite))
+        xs, sol_t = xs[:cut], sol.t[:cut]
+        status, message = "diverged", f"non-finite state at t = {sol.t[cut]:.6g} s"
+    else:
+        sol_t = sol.t
+    xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
+    u = np.zeros((len(sol_t), 4))
+    pd = np.zeros((len(sol_t), 3))
+    for k, (tk, xk) in enumerate(zip(sol_t, xs)):
+        traj.sample(tk, sample)
+        pd[k] = sample[0]
+        try:
+            with np.errstate(all="ignore"):
+                u1, u2 = checked_input(*ctrl.evaluate(tk, sample, xk[0:3], xk[3:7], xk[7:10], xk[10:13]), tk,
+                                       name)
+        except ArithmeticError:
+            u1, u2 = math.nan, np.full(3, math.nan)  # what the law asked for there is not a number
+        u[k, 0], u[k, 1:] = u1, u2
+    return np.asarray(sol_t), xs, u, pd, status, message, float(sol_t[-1]) if status == "completed" else reached[0]
