@@ -307,7 +307,7 @@ class TrackingEnv(gym.Env):
         self.plant = MujocoPlant(sc.vehicle, variant=spec.variant, current=spec.current, timestep=spec.timestep,
                                  integrator=spec.integrator, ctrl_limits=sc.limits)
         self.vehicle = self.plant.vehicle
-        self._loop = LoopSpec.of(sc)  # the loop run's: its Δ, MuJoCo steps per update and t_k
+        self._loop = LoopSpec.of(sc)  # the same loop spec as run: its Δ, MuJoCo steps per update and t_k
         self._every = self._loop.every
         self._dt = self._loop.period
         self._n = self._loop.n  # steps in an episode (checked by Scenario)
