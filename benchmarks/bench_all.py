@@ -43,7 +43,7 @@ from uuv_mujoco.compare import default_initial_state  # noqa: E402
 from uuv_mujoco.plant.model_file import hull_semi_axes, load_vehicle  # noqa: E402
 from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
 from uuv_mujoco.plant.native_loop import _call_law  # noqa: E402
-from uuv_mujoco.paper.native_abi import law_address  # noqa: E402
+from uuv_mujoco.native_law import law_address  # noqa: E402
 from uuv_mujoco.scenario import load_scenario  # noqa: E402
 from uuv_mujoco.study import load_study, run_study  # noqa: E402
 

@@ -115,7 +115,7 @@ def _manifest() -> dict:
 
 
 def test_the_manifest_records_every_fast_section_and_the_digests_of_its_files():
-    from uuv_mujoco.report import FAST, _digest
+    from uuv_mujoco_viz.report import FAST, _digest
 
     sections = _manifest()["sections"]
     for name in FAST:
@@ -129,7 +129,7 @@ def test_the_manifest_records_every_fast_section_and_the_digests_of_its_files():
 def test_the_fast_sections_regenerate_to_the_committed_pages():
     """``uuv-mujoco report --check`` on every fast section: a change to a law's or the plant's
     arithmetic that moves a published number fails here until the pages are regenerated."""
-    from uuv_mujoco.report import FAST, check
+    from uuv_mujoco_viz.report import FAST, check
 
     problems = check(FAST, RESULTS, log=lambda _line: None)
     assert problems == [], "\n".join(problems)
@@ -160,7 +160,7 @@ def test_the_default_pages_sentences_carry_the_tables_numbers():
 @pytest.mark.slow
 @pytest.mark.parametrize("section", ["robustness", "laws"])
 def test_the_slow_sections_regenerate_to_the_committed_pages(section):
-    from uuv_mujoco.report import check
+    from uuv_mujoco_viz.report import check
 
     problems = check([section], RESULTS)
     assert problems == [], "\n".join(problems)
@@ -176,7 +176,7 @@ def _row(law, status, tracked, final, mismatch=0.1, current=0.05):
 
 def test_law_table_counts_completed_and_tracked_runs_with_wilson_intervals():
     stats = pytest.importorskip("uuv_mujoco.stats")
-    from uuv_mujoco.report import MISMATCH_BINS, law_table
+    from uuv_mujoco_viz.report import MISMATCH_BINS, law_table
 
     rows = [_row("paper", "completed", True, 0.01), _row("paper", "completed", True, 0.03),
             _row("paper", "completed", False, 26.6), _row("paper", "diverged", False, None)]
@@ -189,7 +189,7 @@ def test_law_table_counts_completed_and_tracked_runs_with_wilson_intervals():
 
 def test_the_verdicts_say_when_the_draws_cannot_tell_two_laws_apart():
     pytest.importorskip("uuv_mujoco.stats")
-    from uuv_mujoco.report import _verdicts
+    from uuv_mujoco_viz.report import _verdicts
 
     clear = [_row("a", "completed", True, 0.01)] * 20 + [_row("b", "diverged", False, None)] * 20
     assert _verdicts(clear) == ["- limits none: `a` tracks the most draws, 20/20; its interval clears every other "
@@ -202,7 +202,7 @@ def test_the_verdicts_say_when_the_draws_cannot_tell_two_laws_apart():
 
 def test_a_single_law_study_gets_its_rate_not_a_comparison():
     stats = pytest.importorskip("uuv_mujoco.stats")
-    from uuv_mujoco.report import _verdicts
+    from uuv_mujoco_viz.report import _verdicts
 
     rows = [dict(_row("paper", "completed", True, 0.01), limits=None)] * 3 + [dict(_row("paper", "diverged", False,
                                                                                           None), limits=None)]

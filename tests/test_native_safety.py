@@ -26,8 +26,8 @@ import pytest
 from uuv_mujoco.closed_loop import run
 from uuv_mujoco.envs.tracking import TrackingEnv
 from uuv_mujoco.paper import fast
-from uuv_mujoco.paper.native_abi import (LAW_C_DECLARATION, LAW_CTYPES, LAW_SIGNATURE, NativeLawError, UnsafeAddress,
-                                         signal_short_buffer)
+from uuv_mujoco.native_law import LAW_CTYPES, NativeLawError, UnsafeAddress
+from uuv_mujoco.paper.native_abi import LAW_C_DECLARATION, LAW_SIGNATURE, signal_short_buffer
 from uuv_mujoco.plant import passive
 from uuv_mujoco.plant.model_file import MODELS_DIR, load_vehicle
 from uuv_mujoco.plant.mujoco_plant import MujocoFatalError, MujocoPlant, PlantBusyError
@@ -70,7 +70,7 @@ def test_bare_addresses_are_refused_in_one_line_and_the_interpreter_survives():
     proc = _python("""
         import numpy as np
         from uuv_mujoco.closed_loop import run
-        from uuv_mujoco.paper.native_abi import NativeLawError
+        from uuv_mujoco.native_law import NativeLawError
         from uuv_mujoco.plant.native_loop import mj_step_address
         from uuv_mujoco.scenario import load_scenario
 
@@ -123,7 +123,7 @@ def test_a_ctypes_law_with_the_right_argtypes_runs_and_a_wrong_one_is_refused(ba
     assert res.completed, res.message
     assert np.all(res.u1 == 3.0) and np.all(res.u2[:, 2] == 0.1)
     wrong = ctypes.CFUNCTYPE(None, ctypes.c_double)(lambda t: None)
-    with pytest.raises(NativeLawError, match="argtypes .* not those of uuv_mujoco.paper.native_abi.LAW_CTYPES"):
+    with pytest.raises(NativeLawError, match="argtypes .* not those of uuv_mujoco.native_law.LAW_CTYPES"):
         run(base, controller=_Native((wrong, buf, None)))
 
 

@@ -527,7 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     ls = sub.add_parser("list", help="the built-in scenarios")
     ls.set_defaults(func=_cmd_list)
 
-    from .report import add_parser as add_report  # the results pages of the docs: uuv_mujoco/report.py
+    from uuv_mujoco_viz.report import add_parser as add_report  # the results pages of the docs: viz/report.py
 
     add_report(sub)
     return parser

@@ -43,7 +43,7 @@ import numpy as np
 from .control import ControllerError, check_controller, controller_name, is_paper_law
 from .loop import LoopSpec, Peaks, RunLog, analytic_loop, native_loop, python_loop, raised
 from .monitors import NOT_APPLICABLE, monitors, monitors_reference
-from .paper.native_abi import checked_native
+from .native_law import checked_native
 from .plant.model_file import load_vehicle
 from .plant.mujoco_plant import MujocoPlant
 from .results import RunResult
@@ -167,7 +167,7 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
 
 
 def _native_law(ctrl):
-    """The controller's compiled form checked (:func:`~uuv_mujoco.paper.native_abi.checked_native`):
+    """The controller's compiled form checked (:func:`~uuv_mujoco.native_law.checked_native`):
     ``(address, buffer, finish)``, or None (it has none). A bare address, a function of another
     signature or a buffer that would have to be copied raises ``NativeLawError``."""
     get = getattr(ctrl, "native", None)

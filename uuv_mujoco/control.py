@@ -37,10 +37,10 @@ Optional members the loop uses when they exist:
     the law compiled: ``(law, buffer, finish)``, a C function ``void law(double t, const double
     *ref, const double *x, double *buffer, int64_t n_buffer, double *u)`` whose signature can be
     checked (a numba ``cfunc`` of :data:`uuv_mujoco.paper.native_abi.LAW_SIGNATURE` or a ctypes
-    ``LAW_CTYPES`` function; a bare address is refused), its 1-D C-contiguous writeable float64
-    parameter and state buffer (used as it is, never copied; the law checks ``n_buffer``), and a
-    ``finish(buffer)`` (or None) called after the run. With it, a MuJoCo run
-    goes through the native loop (:mod:`uuv_mujoco.plant.native_loop`): no return to Python
+    :data:`uuv_mujoco.native_law.LAW_CTYPES` function; a bare address is refused), its 1-D
+    C-contiguous writeable float64 parameter and state buffer (used as it is, never copied; the
+    law checks ``n_buffer``), and a ``finish(buffer)`` (or None) called after the run. With it,
+    a MuJoCo run goes through the native loop (:mod:`uuv_mujoco.plant.native_loop`): no return to Python
     between updates, the GIL released. The paper's law, the nominal and the geometric laws have
     one; ``evaluate`` must give the same numbers (the Python loop is used with
     ``run(..., loop="python")``, and on the analytic model). See :mod:`uuv_mujoco.paper.native_abi`.

@@ -35,8 +35,8 @@ import numpy as np
 from .control import ControllerError
 from .plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS
 
-__all__ = ["LoopSpec", "RunLog", "Peaks", "checked_input", "explosion", "raised", "python_loop", "native_loop", "analytic_loop",
-           "NATIVE_CHUNK", "NATIVE_CHUNK_MIN"]
+__all__ = ["LoopSpec", "RunLog", "Peaks", "checked_input", "explosion", "raised", "python_loop", "native_loop",
+           "analytic_loop", "NATIVE_CHUNK", "NATIVE_CHUNK_MIN"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -129,6 +129,19 @@ _COMPILED_MAX = 16
 _COMPILED_LOCK = threading.Lock()
 
 
+def plain_mujoco_velocity(vehicle: str | Path, u1: float, duration: float) -> tuple[np.ndarray, int]:
+    """``qvel`` after ``duration`` s of a constant thrust ``u1`` (N) from rest, the scene stepped
+    by plain MuJoCo (``mj_step`` on data of its own, as MuJoCo's viewer, dm_control or Gymnasium
+    would): no damping and no added-mass acceleration terms, which only the plant's callback
+    adds (the callback leaves data that is not a plant's alone). Returns (qvel, steps taken)."""
+    model = compile_scene(vehicle)
+    data = mujoco.MjData(model)
+    data.ctrl[model.actuator("u1").id] = u1
+    steps = round(duration / model.opt.timestep)
+    mujoco.mj_step(model, data, steps)
+    return data.qvel.copy(), steps
+
+
 def _file_bytes(path: str) -> bytes:
     """A file's bytes; for what is not a readable file, its name."""
     try:

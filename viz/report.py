@@ -95,7 +95,7 @@ def _page(folder: Path, name: str, title: str, command: str, body: list[str]) ->
 
 def _rate(k: int, n: int) -> str:
     """``k/n (lo-hi %)``: a count with its Wilson score interval (needs :mod:`uuv_mujoco.stats`)."""
-    from .stats import wilson_interval
+    from uuv_mujoco.stats import wilson_interval
 
     lo, hi = wilson_interval(k, n, CONFIDENCE)
     return f"{k}/{n} ({100 * lo:.0f}-{100 * hi:.0f} %)"
@@ -109,9 +109,9 @@ COMPARE_DURATION_S = 10.0  # s: 30 s took 32 s of wall time per case here (scipy
 
 
 def _compare(folder: Path) -> list[int]:
-    from uuv_mujoco_viz.figures import comparison
+    from .figures import comparison
 
-    from .compare import compare
+    from uuv_mujoco.compare import compare
 
     rows, results = [], []
     for vehicle, variant, current in COMPARISONS:
@@ -161,10 +161,10 @@ def _summary_rows(s: dict) -> list[list[str]]:
 
 
 def _default(folder: Path) -> list[int]:
-    from uuv_mujoco_viz.figures import run_figures
+    from .figures import run_figures
 
-    from .closed_loop import run
-    from .scenario import load_scenario
+    from uuv_mujoco.closed_loop import run
+    from uuv_mujoco.scenario import load_scenario
 
     sc = load_scenario("default")
     res = run(sc)
@@ -194,9 +194,9 @@ def _default(folder: Path) -> list[int]:
 
 
 def _paper(folder: Path) -> list[int]:
-    from .closed_loop import run
-    from .plant.model_file import vehicle_limits
-    from .scenario import load_scenario
+    from uuv_mujoco.closed_loop import run
+    from uuv_mujoco.plant.model_file import vehicle_limits
+    from uuv_mujoco.scenario import load_scenario
 
     sc = load_scenario("paper")
     res = run(sc)
@@ -231,9 +231,9 @@ LOOSE = ((-100.0, -5.0, -5.0, -5.0), (100.0, 5.0, 5.0, 5.0))
 
 
 def _limits(folder: Path) -> list[int]:
-    from .closed_loop import run
-    from .plant.model_file import vehicle_limits
-    from .scenario import load_scenario
+    from uuv_mujoco.closed_loop import run
+    from uuv_mujoco.plant.model_file import vehicle_limits
+    from uuv_mujoco.scenario import load_scenario
 
     sc = load_scenario("default")
     free = run(sc)
@@ -276,19 +276,13 @@ def _scene(folder: Path) -> list[int]:
     """Each preset's scene under a constant thrust: stepped by plain MuJoCo (no callback: no
     damping, no added-mass acceleration terms) and on the plant, against the terminal speed of
     model (5), where h1 v + h2 v² = u1."""
-    import mujoco
-
-    from .plant.model_file import VEHICLES, compile_scene, load_vehicle
-    from .plant.mujoco_plant import MujocoPlant
+    from uuv_mujoco.plant.model_file import VEHICLES, load_vehicle, plain_mujoco_velocity
+    from uuv_mujoco.plant.mujoco_plant import MujocoPlant
 
     rows = []
     for vehicle in VEHICLES:
-        model = compile_scene(vehicle)
-        data = mujoco.MjData(model)
-        data.ctrl[model.actuator("u1").id] = PLAIN_THRUST_N
-        steps = round(PLAIN_DURATION_S / model.opt.timestep)
-        mujoco.mj_step(model, data, steps)  # not a plant's data: the callback leaves it alone
-        plain = float(np.linalg.norm(data.qvel[:3]))
+        qvel, steps = plain_mujoco_velocity(vehicle, PLAIN_THRUST_N, PLAIN_DURATION_S)
+        plain = float(np.linalg.norm(qvel[:3]))
         with MujocoPlant(vehicle) as plant:
             plant.step(PLAIN_THRUST_N, np.zeros(3), nstep=steps)
             damped = float(np.linalg.norm(plant.state.v))
@@ -345,7 +339,7 @@ def law_table(rows: list[dict], key: str, bins, label: str) -> str:
 
 
 def _run_study(name: str, work: Path | None):
-    from .study import load_study, run_study
+    from uuv_mujoco.study import load_study, run_study
 
     st = load_study(name)
     if work is None:
@@ -372,7 +366,7 @@ def _verdicts(rows: list[dict]) -> list[str]:
     """Sentences derived from the rows: per limits setting, which law tracks the most draws and
     whether its Wilson interval clears every other law's (else the study cannot tell them apart);
     then the runs that completed without tracking, which "completed" alone would count as success."""
-    from .stats import wilson_interval
+    from uuv_mujoco.stats import wilson_interval
 
     lines = []
     laws = list(dict.fromkeys(r["controller"] for r in rows))
@@ -417,7 +411,7 @@ def _verdicts(rows: list[dict]) -> list[str]:
 
 
 def _study_page(folder: Path, name: str, title: str, work: Path | None) -> list[int]:
-    from uuv_mujoco_viz.figures import comparison_figures, study_figures
+    from .figures import comparison_figures, study_figures
 
     st, rows = _run_study(name, work)
     (folder / name).mkdir(exist_ok=True)
@@ -513,7 +507,7 @@ def generate(names=None, out: Path = DEFAULT_OUT, work: Path | None = None, log=
     rows (rows already there are reused); None: a temporary one. Returns the manifest."""
     import matplotlib
 
-    from . import __version__
+    from uuv_mujoco import __version__
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
