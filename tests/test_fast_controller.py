@@ -47,6 +47,24 @@ def test_evaluate_is_deterministic_and_allocation_free_in_its_outputs():
     assert np.shares_memory(u2b, c.out)
 
 
+def _vector_field_numpy(veh, x, u1, u2):
+    """Eqs. (1), (4), (5) in numpy, written independently of the package's compiled terms (the
+    package's own numpy vector field calls them): the reference of the test below."""
+    q0, qv, v, w = x[3], x[4:7], x[7:10], x[10:13]
+    S = np.array([[0.0, -qv[2], qv[1]], [qv[2], 0.0, -qv[0]], [-qv[1], qv[0], 0.0]])
+    R = (q0 * q0 - qv @ qv) * np.eye(3) + 2.0 * np.outer(qv, qv) + 2.0 * q0 * S
+    M, J = veh.M, veh.J
+    hv = (veh.h[0::2] + veh.h[1::2] * np.abs(v)) * v
+    gw = (veh.g[0::2] + veh.g[1::2] * np.abs(w)) * w
+    dx = np.empty(13)
+    dx[0:3] = R @ v
+    dx[3] = -0.5 * (qv @ w)
+    dx[4:7] = 0.5 * (np.cross(qv, w) + q0 * w)
+    dx[7:10] = (-np.cross(w, M * v) - hv + np.array([u1, 0.0, 0.0])) / M
+    dx[10:13] = (-np.cross(v, M * v) - np.cross(w, J * w) - gw + u2) / J
+    return dx
+
+
 def test_compiled_vector_field_equals_eqs_1_4_5():
     from test_controller_identities import VEH
 
@@ -58,5 +76,7 @@ def test_compiled_vector_field_equals_eqs_1_4_5():
     for _t, x in STATES:
         u1, u2 = rng.normal(0, 30), rng.normal(0, 5, 3)
         vector_field_kernel(x, u1, u2, VEH.M, VEH.J, VEH.h, VEH.g, out)
-        ref = vector_field(VEH, x, u1, u2)
+        ref = _vector_field_numpy(VEH, x, u1, u2)
         assert np.max(np.abs(out - ref)) <= 1e-13 * np.max(np.abs(ref)), (out, ref)
+        # the package's numpy vector field calls the same compiled terms: the same numbers to the bit
+        assert np.array_equal(vector_field(VEH, x, u1, u2), out)

@@ -75,3 +75,12 @@ def test_fast_read_equals_the_state_conversion(plant, state):
     out = np.zeros(13)
     plant.read_into(out)
     np.testing.assert_allclose(out, plant.state.to_array(), rtol=0, atol=EXACT)
+
+
+@pytest.mark.parametrize("state", STATES)
+def test_fast_read_is_the_state_conversion_to_the_bit(plant, state):
+    """Both reads form Rᵀ qvel with the one R(q) of kinematics.rotation_entries."""
+    plant.set_state(state)
+    out = np.zeros(13)
+    plant.read_into(out)
+    assert np.array_equal(out, plant.state.to_array())

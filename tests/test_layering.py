@@ -24,6 +24,12 @@ def test_paper_mathematics_imports_numpy_only(path):
     assert _imports(path) <= {"numpy", "numba", "__future__", "dataclasses", "typing", "math"}, path
 
 
+@pytest.mark.parametrize("path", sorted((PKG / "vehicle").glob("*.py")), ids=lambda p: p.name)
+def test_vehicle_layer_imports_numpy_and_numba_only(path):
+    """The vehicle's terms are read by the MuJoCo plant and the analytic model alike: no mujoco in them."""
+    assert _imports(path) <= {"numpy", "numba", "__future__", "dataclasses", "typing", "math"}, path
+
+
 @pytest.mark.parametrize("path", sorted(PKG.rglob("*.py")), ids=lambda p: str(p.relative_to(PKG)))
 def test_only_viz_imports_rerun_or_plotting(path):
     assert not _imports(path) & {"rerun", "matplotlib"}, path

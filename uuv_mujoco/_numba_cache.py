@@ -22,12 +22,13 @@ from numba.core import caching
 __all__ = ["package_stamp"]
 
 _ROOT = os.path.dirname(os.path.abspath(__file__))  # the uuv_mujoco package
-_COMPILED_DIRS = ("paper", "plant", "laws", "envs")  # paper: every file (kernels take constants from them)
+_COMPILED_DIRS = ("paper", "vehicle", "plant", "laws", "envs")
+_EVERY_FILE = ("paper", "vehicle")  # every file of these (kernels take constants from them)
 _STAMP = None
 
 
 def package_stamp() -> str:
-    """sha256 over the names and bytes of every ``.py`` file of ``paper/`` and of those files of
+    """sha256 over the names and bytes of every ``.py`` file of ``paper/`` and ``vehicle/`` and of those files of
     ``plant/``, ``laws/``, ``envs/`` that use numba (read once per process: the files do not
     change under a running program). Editing, say, the plant's Python code leaves the cache be."""
     global _STAMP
@@ -39,7 +40,7 @@ def package_stamp() -> str:
                 if name.endswith(".py"):
                     with open(os.path.join(folder, name), "rb") as f:
                         data = f.read()
-                    if sub == "paper" or b"numba" in data:
+                    if sub in _EVERY_FILE or b"numba" in data:
                         h.update(f"{sub}/{name}\0".encode())
                         h.update(data)
         _STAMP = h.hexdigest()

@@ -121,7 +121,7 @@ from gymnasium import spaces
 from ..control import check_controller, controller_name
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.dynamics import State
-from ..paper.kinematics import quat_from_rotvec, quat_multiply
+from ..paper.kinematics import quat_from_rotvec, quat_multiply, rotate_t, rotation_entries
 from ..plant.frames import EXPLODED_POSITION_M, EXPLODED_RATE_RADPS, EXPLODED_SPEED_MPS, exploded
 from ..plant.model_file import VEHICLES, vehicle_limits
 from ..plant.mujoco_plant import MujocoPlant, PlantBusyError, PlantError
@@ -194,25 +194,14 @@ def _checked_action(action) -> np.ndarray:
 def _observe(x, ref, u, inv_scale, c_v, c_u, obs):
     """Fill the observation (module docstring) from x = [p, q, v, ω] and ref (4, 3) at one time;
     return (‖p − p_d‖, cost), the reward being −cost. Rᵀd is the formula of paper_state_into."""
-    q0, q1, q2, q3 = x[3], x[4], x[5], x[6]
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    r10 = 2.0 * (q1 * q2 + q0 * q3)
-    r01 = 2.0 * (q1 * q2 - q0 * q3)
-    r20 = 2.0 * (q1 * q3 - q0 * q2)
-    r02 = 2.0 * (q1 * q3 + q0 * q2)
-    r21 = 2.0 * (q2 * q3 + q0 * q1)
-    r12 = 2.0 * (q2 * q3 - q0 * q1)
+    R = rotation_entries(x[3], x[4], x[5], x[6])
     for blk in range(3):
         if blk == 0:
             a, b, c = x[0] - ref[0, 0], x[1] - ref[0, 1], x[2] - ref[0, 2]
         else:
             a, b, c = ref[blk, 0], ref[blk, 1], ref[blk, 2]
         k = 3 * blk
-        obs[k] = r00 * a + r10 * b + r20 * c
-        obs[k + 1] = r01 * a + r11 * b + r21 * c
-        obs[k + 2] = r02 * a + r12 * b + r22 * c
+        obs[k], obs[k + 1], obs[k + 2] = rotate_t(R, a, b, c)
     for i in range(10):
         obs[9 + i] = x[3 + i]
     ex, ey, ez = x[0] - ref[0, 0], x[1] - ref[0, 1], x[2] - ref[0, 2]

@@ -120,9 +120,11 @@ import numba
 import numpy as np
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from ..paper.kinematics import rotation_entries
 from ..paper.native_abi import LAW_SIGNATURE
 from ..paper.native_abi import at as _at
 from ..paper.native_abi import signal_short_buffer
+from ..vehicle.hydrodynamics import damping
 
 __all__ = ["GeometricController", "GeometricTerms", "make_geometric", "DEFAULT_GAINS", "attitude_errors",
            "desired_attitude", "DEFAULT_ESTIMATE_FRACTION"]
@@ -217,17 +219,11 @@ def attitude_errors(R, Rd, w, Wd):
 @numba.njit(cache=True)
 def _rotation(q):
     """R(q) of (2), sign corrected, body → world."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    e = rotation_entries(q[0], q[1], q[2], q[3])
     R = np.empty((3, 3))
-    R[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    R[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    R[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    R[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    R[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    R[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    R[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    R[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    R[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = e[3 * i + j]
     return R
 
 
@@ -245,9 +241,9 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
     snap = ref[4] if ref.shape[0] > 4 else np.zeros(3)  # (A2)
     # damping D = ĥ(v)v (45) and its first two derivatives in v, per axis
     D, D1, D2 = np.empty(3), np.empty(3), np.empty(3)
+    D[0], D[1], D[2] = damping(h, v[0], v[1], v[2])
     for i in range(3):
         lin, quad = h[2 * i], h[2 * i + 1]
-        D[i] = (lin + quad * abs(v[i])) * v[i]
         D1[i] = lin + 2.0 * quad * abs(v[i])
         D2[i] = 2.0 * quad * (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
     Mv = M * v

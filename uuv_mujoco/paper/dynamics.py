@@ -1,6 +1,8 @@
 """The paper's vehicle model (1)-(5) as a vector field, and its state.
 
-Pure numpy. The flat state is ``x = [p (3), q (4), v (3), ω (3)]`` (13 entries).
+Numpy around the compiled terms: R(q) and q̇ of (1) are :mod:`.kinematics`' compiled ones and the
+accelerations of (5) the vehicle layer's (:func:`uuv_mujoco.vehicle.hydrodynamics.model5_accelerations`),
+so this vector field and :func:`~.fast.vector_field_kernel` give the same numbers. The flat state is ``x = [p (3), q (4), v (3), ω (3)]`` (13 entries).
 
 =========  =============  ========  ===================================================
 symbol     code name      unit      frame / meaning
@@ -24,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import quat_derivative, rotation
-from .vehicle import VehicleParams, damping_force
+from ..vehicle.hydrodynamics import model5_accelerations
+from .kinematics import quat_rate, rotate, rotation_entries
+from .vehicle import VehicleParams
 
 __all__ = ["State", "StateError", "vector_field", "accelerations", "kinetic_energy", "QUAT_NORM_TOL"]
 
@@ -77,28 +80,26 @@ class State:
         return cls(np.asarray(p, float), np.asarray(q, float), np.zeros(3), np.zeros(3))
 
 
-def accelerations(params: VehicleParams, v, w, u1: float, u2) -> tuple[np.ndarray, np.ndarray]:
-    """(v̇, ω̇) from eq. (5) with diagonal M, J."""
-    M = params.M
-    J = params.J
-    Mv = M * v
-    vdot = (-np.cross(w, Mv) - damping_force(params.h, v)) / M
-    vdot[0] += u1 / M[0]
-    wdot = (-np.cross(v, Mv) - np.cross(w, J * w) - damping_force(params.g, w) + np.asarray(u2)) / J
-    return vdot, wdot
+def accelerations(params: VehicleParams, v, w, u1: float, u2, *, q) -> tuple[np.ndarray, np.ndarray]:
+    """(v̇, ω̇) from eq. (5) with diagonal M, J at attitude ``q`` (the vehicle's terms may depend on it)."""
+    acc = _accelerations(params, rotation_entries(float(q[0]), float(q[1]), float(q[2]), float(q[3])), v, w, u1, u2)
+    return np.array(acc[0:3]), np.array(acc[3:6])
+
+
+def _accelerations(params, R, v, w, u1, u2):
+    return model5_accelerations(params.M, params.J, params.h, params.g, R, float(v[0]), float(v[1]), float(v[2]),
+                                float(w[0]), float(w[1]), float(w[2]), float(u1), float(u2[0]), float(u2[1]),
+                                float(u2[2]))
 
 
 def vector_field(params: VehicleParams, x: np.ndarray, u1: float, u2) -> np.ndarray:
     """ẋ for the flat state ``x = [p, q, v, ω]``: eqs. (1), (4), (5)."""
-    q = x[3:7]
-    v = x[7:10]
-    w = x[10:13]
-    vdot, wdot = accelerations(params, v, w, u1, u2)
+    q0, q1, q2, q3 = (float(c) for c in x[3:7])
+    R = rotation_entries(q0, q1, q2, q3)
     dx = np.empty(13)
-    dx[0:3] = rotation(q) @ v  # (4)
-    dx[3:7] = quat_derivative(q, w)  # (1)
-    dx[7:10] = vdot  # (5), translational
-    dx[10:13] = wdot  # (5), rotational
+    dx[0:3] = rotate(R, float(x[7]), float(x[8]), float(x[9]))  # (4)
+    dx[3:7] = quat_rate(q0, q1, q2, q3, float(x[10]), float(x[11]), float(x[12]))  # (1)
+    dx[7:13] = _accelerations(params, R, x[7:10], x[10:13], u1, np.asarray(u2, dtype=float))  # (5)
     return dx
 
 

@@ -34,7 +34,9 @@ from .controller import (
     Rho2Published,
 )
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .kinematics import cross, quat_rate, rotate, rotate_t, rotation_entries
 from .native_abi import LAW_SIGNATURE, at, signal_short_buffer
+from ..vehicle.hydrodynamics import model5_accelerations
 
 __all__ = ["FastController"]
 
@@ -342,20 +344,6 @@ def _solve_z_plus(b, D, rho, eps, sigma, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _cross(a, b):
-    """a × b for 3-tuples (or 3-arrays), as a 3-tuple."""
-    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-
-
-@numba.njit(cache=True, inline="always")
-def _rot_t(Rt, x0, x1, x2):
-    """Rᵀ x for Rᵀ a row-major 9-tuple: each row summed left to right."""
-    return (Rt[0] * x0 + Rt[1] * x1 + Rt[2] * x2,
-            Rt[3] * x0 + Rt[4] * x1 + Rt[5] * x2,
-            Rt[6] * x0 + Rt[7] * x1 + Rt[8] * x2)
-
-
-@numba.njit(cache=True, inline="always")
 def _X_i(alpha, Mi, ev, a2, a1, Mi_ep, Yth, K, r_fb):
     """One component of the bracket X of (21)."""
     return -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi_ep + Yth - K * r_fb
@@ -432,15 +420,11 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     sq = math.sqrt(sigma)
     vv = (v[0], v[1], v[2])
     ww = (w[0], w[1], w[2])
-    # R(q) of (2), sign corrected; Rt = Rᵀ, row-major
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    Rt = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2.0 * (q1 * q2 + q0 * q3), 2.0 * (q1 * q3 - q0 * q2),
-          2.0 * (q1 * q2 - q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2.0 * (q2 * q3 + q0 * q1),
-          2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
-    ep = _rot_t(Rt, p[0] - sample[0, 0], p[1] - sample[0, 1], p[2] - sample[0, 2])  # (7)
-    a1 = _rot_t(Rt, sample[1, 0], sample[1, 1], sample[1, 2])
-    a2 = _rot_t(Rt, sample[2, 0], sample[2, 1], sample[2, 2])
-    a3 = _rot_t(Rt, sample[3, 0], sample[3, 1], sample[3, 2])
+    R = rotation_entries(q[0], q[1], q[2], q[3])  # R(q) of (2)
+    ep = rotate_t(R, p[0] - sample[0, 0], p[1] - sample[0, 1], p[2] - sample[0, 2])  # (7)
+    a1 = rotate_t(R, sample[1, 0], sample[1, 1], sample[1, 2])
+    a2 = rotate_t(R, sample[2, 0], sample[2, 1], sample[2, 2])
+    a3 = rotate_t(R, sample[3, 0], sample[3, 1], sample[3, 2])
     ev = (M[0] * vv[0] - a1[0], M[1] * vv[1] - a1[1], M[2] * vv[2] - a1[2])  # (9)
     r = (ev[0] + alpha * ep[0] + d1, ev[1] + alpha * ep[1], ev[2] + alpha * ep[2])  # (11)
     for i in range(3):
@@ -481,11 +465,11 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     u1 = ubar1[0] + ww[0]  # (18)
     z = (ww[0], ww[1] - ubar1[1], ww[2] - ubar1[2])  # (20)
 
-    c = _cross(ww, ep)
+    c = cross(ww, ep)
     dep = (-c[0] + vv[0] - a1[0], -c[1] + vv[1] - a1[1], -c[2] + vv[2] - a1[2])
-    c = _cross(ww, a1)
+    c = cross(ww, a1)
     da1 = (-c[0] + a2[0], -c[1] + a2[1], -c[2] + a2[2])
-    c = _cross(ww, a2)
+    c = cross(ww, a2)
     da2 = (-c[0] + a3[0], -c[1] + a3[1], -c[2] + a3[2])
     slope_h = (th1[0] + 2.0 * th1[1] * abs(vv[0]), th1[2] + 2.0 * th1[3] * abs(vv[1]),
                th1[4] + 2.0 * th1[5] * abs(vv[2]))
@@ -506,7 +490,7 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     L02, L12, L22 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
     # v̇ = a0 − M⁻¹Y1θ1, a0 = M⁻¹(−S(ω)Mv + B1u1), from (5)
     Mv = (M[0] * vv[0], M[1] * vv[1], M[2] * vv[2])
-    c = _cross(ww, Mv)
+    c = cross(ww, Mv)
     a0 = (-c[0] * Mi[0] + u1 * Mi[0], -c[1] * Mi[1], -c[2] * Mi[2])
     phi_a = (x0[0] + (L00 * a0[0] + L01 * a0[1] + L02 * a0[2]),
              x0[1] + (L10 * a0[0] + L11 * a0[1] + L12 * a0[2]),
@@ -564,7 +548,7 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     nzm = math.sqrt(z_fb[0] ** 2 + z_fb[1] ** 2 + z_fb[2] ** 2 + sigma) - sq
     gz = rho2 * rho2
     dz = rho2 * nzm + eps2
-    c = _cross(vv, Mv)
+    c = cross(vv, Mv)
     u2 = (c[0] - _row_dot(Y2, 0, th2h) - kz * z_fb[0] - bmu_t_r[0] - gz * z_fb[0] / dz,  # (31)
           c[1] - _row_dot(Y2, 1, th2h) - kz * z_fb[1] - bmu_t_r[1] - gz * z_fb[1] / dz,
           c[2] - _row_dot(Y2, 2, th2h) - kz * z_fb[2] - bmu_t_r[2] - gz * z_fb[2] / dz)
@@ -670,25 +654,11 @@ def vector_field_kernel(x, u1, u2, M, J, h, g, out):
     q0, q1, q2, q3 = x[3], x[4], x[5], x[6]
     v0, v1, v2 = x[7], x[8], x[9]
     w0, w1, w2 = x[10], x[11], x[12]
-    # ṗ = R v (4)
-    a, b, c, d = q0 * q0, q1 * q1, q2 * q2, q3 * q3
-    out[0] = (a + b - c - d) * v0 + 2.0 * (q1 * q2 - q0 * q3) * v1 + 2.0 * (q1 * q3 + q0 * q2) * v2
-    out[1] = 2.0 * (q1 * q2 + q0 * q3) * v0 + (a - b + c - d) * v1 + 2.0 * (q2 * q3 - q0 * q1) * v2
-    out[2] = 2.0 * (q1 * q3 - q0 * q2) * v0 + 2.0 * (q2 * q3 + q0 * q1) * v1 + (a - b - c + d) * v2
-    # q̇ (1)
-    out[3] = -0.5 * (q1 * w0 + q2 * w1 + q3 * w2)
-    out[4] = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
-    out[5] = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
-    out[6] = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
-    # (5)
-    m0, m1, m2 = M[0] * v0, M[1] * v1, M[2] * v2
-    j0, j1, j2 = J[0] * w0, J[1] * w1, J[2] * w2
-    out[7] = (-(w1 * m2 - w2 * m1) - (h[0] + h[1] * abs(v0)) * v0 + u1) / M[0]
-    out[8] = (-(w2 * m0 - w0 * m2) - (h[2] + h[3] * abs(v1)) * v1) / M[1]
-    out[9] = (-(w0 * m1 - w1 * m0) - (h[4] + h[5] * abs(v2)) * v2) / M[2]
-    out[10] = (-(v1 * m2 - v2 * m1) - (w1 * j2 - w2 * j1) - (g[0] + g[1] * abs(w0)) * w0 + u2[0]) / J[0]
-    out[11] = (-(v2 * m0 - v0 * m2) - (w2 * j0 - w0 * j2) - (g[2] + g[3] * abs(w1)) * w1 + u2[1]) / J[1]
-    out[12] = (-(v0 * m1 - v1 * m0) - (w0 * j1 - w1 * j0) - (g[4] + g[5] * abs(w2)) * w2 + u2[2]) / J[2]
+    R = rotation_entries(q0, q1, q2, q3)
+    out[0], out[1], out[2] = rotate(R, v0, v1, v2)  # ṗ = R v (4)
+    out[3], out[4], out[5], out[6] = quat_rate(q0, q1, q2, q3, w0, w1, w2)  # (1)
+    out[7], out[8], out[9], out[10], out[11], out[12] = model5_accelerations(
+        M, J, h, g, R, v0, v1, v2, w0, w1, w2, u1, u2[0], u2[1], u2[2])  # (5)
 
 
 # -- the law for the native closed loop (:mod:`.native_abi`) -----------------------------------

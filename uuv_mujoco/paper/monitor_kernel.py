@@ -46,6 +46,7 @@ import numpy as np
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .fast import N_OUT, O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, control_kernel
+from .kinematics import body_from_inertial
 from .trajectory import sample_kernel
 
 __all__ = ["monitor_rows", "monitor_rows_sampled"]
@@ -83,15 +84,7 @@ def _row(k, sample, xk, cfg, th1_hat, th2_hat, delta2, J, Mi, delta1, eta0, th1_
     # (29): ρ2 − ‖Y2 θ̃2‖
     margin_rho2[k] = out[O_RHO2] - _norm3(_dot(Y2, 0, th2_tilde), _dot(Y2, 1, th2_tilde), _dot(Y2, 2, th2_tilde))
     # (40): Rᵀṗ_d = d − 2q0 (q_v × d) + 2 q_v × (q_v × d), as kinematics.to_body forms it
-    q0, q1, q2, q3 = xk[3], xk[4], xk[5], xk[6]
-    d0, d1, d2 = sample[1, 0], sample[1, 1], sample[1, 2]
-    c0 = q2 * d2 - q3 * d1
-    c1 = q3 * d0 - q1 * d2
-    c2 = q1 * d1 - q2 * d0
-    tq = 2.0 * q0
-    b0 = (d0 - tq * c0) + 2.0 * (q2 * c2 - q3 * c1)
-    b1 = (d1 - tq * c1) + 2.0 * (q3 * c0 - q1 * c2)
-    b2 = (d2 - tq * c2) + 2.0 * (q1 * c1 - q2 * c0)
+    b0, b1, b2 = body_from_inertial(xk[3], xk[4], xk[5], xk[6], sample[1, 0], sample[1, 1], sample[1, 2])
     # −M⁻¹δ + (M⁻¹ − I)Rᵀṗ_d with δ = (δ1, 0, 0)
     w0 = -Mi[0] * delta1 + (Mi[0] - 1.0) * b0
     w1 = -Mi[1] * 0.0 + (Mi[1] - 1.0) * b1

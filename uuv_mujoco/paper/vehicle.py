@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..vehicle.hydrodynamics import damping
+
 __all__ = ["VehicleParams", "ParameterError", "damping_matrix_diag", "Y1", "damping_force"]
 
 
@@ -112,8 +114,9 @@ def damping_matrix_diag(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def damping_force(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """h(v) v or g(ω) ω of (45)-(46), the damping force or torque (body frame)."""
-    return damping_matrix_diag(coef, x) * x
+    """h(v) v or g(ω) ω of (45)-(46), the damping force or torque (body frame):
+    :func:`uuv_mujoco.vehicle.hydrodynamics.damping`."""
+    return np.array(damping(np.asarray(coef, dtype=float), float(x[0]), float(x[1]), float(x[2])))
 
 
 def Y1(v: np.ndarray) -> np.ndarray:

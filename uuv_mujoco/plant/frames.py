@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.dynamics import State
-from ..paper.kinematics import rotation
+from ..paper.kinematics import rotate, rotate_t, rotation_entries
 
 __all__ = ["state_from_mujoco", "mujoco_from_state", "paper_state_into", "exploded"]
 
@@ -32,11 +32,12 @@ def state_from_mujoco(qpos: np.ndarray, qvel: np.ndarray, qposadr: int = 0, dofa
     """(p, q, v, ω) from qpos/qvel; q is normalised (MuJoCo normalises it on every step)."""
     q = np.array(qpos[qposadr + 3 : qposadr + 7], dtype=float)
     q /= np.linalg.norm(q)
-    R = rotation(q)
+    R = rotation_entries(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+    a = dofadr
     return State(
         p=np.array(qpos[qposadr : qposadr + 3]),
         q=q,
-        v=R.T @ qvel[dofadr : dofadr + 3],
+        v=np.array(rotate_t(R, float(qvel[a]), float(qvel[a + 1]), float(qvel[a + 2]))),
         w=np.array(qvel[dofadr + 3 : dofadr + 6]),
     )
 
@@ -44,7 +45,8 @@ def state_from_mujoco(qpos: np.ndarray, qvel: np.ndarray, qposadr: int = 0, dofa
 def mujoco_from_state(state: State) -> tuple[np.ndarray, np.ndarray]:
     """(qpos, qvel) of the free joint (7 and 6 entries) for a paper state."""
     qpos = np.concatenate([state.p, state.q])
-    qvel = np.concatenate([rotation(state.q) @ state.v, state.w])
+    R = rotation_entries(*(float(c) for c in state.q))
+    qvel = np.concatenate([rotate(R, *(float(c) for c in state.v)), state.w])
     return qpos, qvel
 
 
@@ -56,11 +58,7 @@ def paper_state_into(qpos, qvel, out):
     q0, q1, q2, q3 = qpos[3] / n, qpos[4] / n, qpos[5] / n, qpos[6] / n
     out[0], out[1], out[2] = qpos[0], qpos[1], qpos[2]
     out[3], out[4], out[5], out[6] = q0, q1, q2, q3
-    a, b, c = qvel[0], qvel[1], qvel[2]
-    # Rᵀ a with R of (2), sign corrected
-    out[7] = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * a + 2.0 * (q1 * q2 + q0 * q3) * b + 2.0 * (q1 * q3 - q0 * q2) * c
-    out[8] = 2.0 * (q1 * q2 - q0 * q3) * a + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * b + 2.0 * (q2 * q3 + q0 * q1) * c
-    out[9] = 2.0 * (q1 * q3 + q0 * q2) * a + 2.0 * (q2 * q3 - q0 * q1) * b + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * c
+    out[7], out[8], out[9] = rotate_t(rotation_entries(q0, q1, q2, q3), qvel[0], qvel[1], qvel[2])  # Rᵀ, R of (2)
     out[10], out[11], out[12] = qvel[3], qvel[4], qvel[5]
 
 

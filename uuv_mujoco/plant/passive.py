@@ -49,6 +49,8 @@ from numba import types
 from numba.extending import intrinsic
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from ..paper.kinematics import rotate, rotate_t, rotation_entries
+from ..vehicle.hydrodynamics import hydrodynamic_wrench, rigid_body_coriolis
 from . import mujoco_log
 
 __all__ = ["PassiveCallbackError", "Registration", "register", "N_PARAMS", "callback_word", "describe_current"]
@@ -194,31 +196,17 @@ def passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
     q1 *= inv
     q2 *= inv
     q3 *= inv
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r01 = 2.0 * (q1 * q2 - q0 * q3)
-    r02 = 2.0 * (q1 * q3 + q0 * q2)
-    r10 = 2.0 * (q1 * q2 + q0 * q3)
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r12 = 2.0 * (q2 * q3 - q0 * q1)
-    r20 = 2.0 * (q1 * q3 - q0 * q2)
-    r21 = 2.0 * (q2 * q3 + q0 * q1)
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    R = rotation_entries(q0, q1, q2, q3)
     # v = Rᵀ qvel[0:3] (world -> body); ω = qvel[3:6] is already in the body frame.
-    x, y, z = qvel[b], qvel[b + 1], qvel[b + 2]
-    v0 = r00 * x + r10 * y + r20 * z
-    v1 = r01 * x + r11 * y + r21 * z
-    v2 = r02 * x + r12 * y + r22 * z
+    v0, v1, v2 = rotate_t(R, qvel[b], qvel[b + 1], qvel[b + 2])
     w0, w1, w2 = qvel[b + 3], qvel[b + 4], qvel[b + 5]
     # velocity relative to the water, v_r = v − Rᵀ wind
-    x, y, z = prm[WIND], prm[WIND + 1], prm[WIND + 2]
-    vr0 = v0 - (r00 * x + r10 * y + r20 * z)
-    vr1 = v1 - (r01 * x + r11 * y + r21 * z)
-    vr2 = v2 - (r02 * x + r12 * y + r22 * z)
+    c0, c1, c2 = rotate_t(R, prm[WIND], prm[WIND + 1], prm[WIND + 2])
+    vr0 = v0 - c0
+    vr1 = v1 - c1
+    vr2 = v2 - c2
     # MuJoCo's fluid force, world -> body; its torque is in the body frame already.
-    x, y, z = qfrc_fluid[b], qfrc_fluid[b + 1], qfrc_fluid[b + 2]
-    f0 = r00 * x + r10 * y + r20 * z
-    f1 = r01 * x + r11 * y + r21 * z
-    f2 = r02 * x + r12 * y + r22 * z
+    f0, f1, f2 = rotate_t(R, qfrc_fluid[b], qfrc_fluid[b + 1], qfrc_fluid[b + 2])
     t0, t1, t2 = qfrc_fluid[b + 3], qfrc_fluid[b + 4], qfrc_fluid[b + 5]
     # actuator forces: unit-gain motors on the body axes (checked by model_file.check_model)
     u = np.empty(4)
@@ -227,43 +215,25 @@ def passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
         lo = prm[CTRL_LO + k]
         hi = prm[CTRL_HI + k]
         u[k] = lo if c < lo else (hi if c > hi else c)
-    # damping h(v_r) v_r, g(ω) ω of (45)-(46)
-    h = H
-    g = G
-    d0 = (prm[h] + prm[h + 1] * abs(vr0)) * vr0
-    d1 = (prm[h + 2] + prm[h + 3] * abs(vr1)) * vr1
-    d2 = (prm[h + 4] + prm[h + 5] * abs(vr2)) * vr2
-    e0 = (prm[g] + prm[g + 1] * abs(w0)) * w0
-    e1 = (prm[g + 2] + prm[g + 3] * abs(w1)) * w1
-    e2 = (prm[g + 4] + prm[g + 5] * abs(w2)) * w2
+    # the vehicle's hydrodynamic forces (−h(v_r) v_r, −g(ω) ω of (45)-(46)) and rigid-body Coriolis terms
+    fh0, fh1, fh2, th0, th1, th2 = hydrodynamic_wrench(prm[H:H + 6], prm[G:G + 6], R, vr0, vr1, vr2, w0, w1, w2)
     m = prm[M_RB]
     ma0, ma1, ma2 = prm[M_A], prm[M_A + 1], prm[M_A + 2]
     ja0, ja1, ja2 = prm[J_A], prm[J_A + 1], prm[J_A + 2]
     jr0, jr1, jr2 = prm[J_RB], prm[J_RB + 1], prm[J_RB + 2]
-    # rigid-body Coriolis in the body frame: −S(ω) m_RB v and −S(ω) J_RB ω
-    c0 = -m * (w1 * v2 - w2 * v1)
-    c1 = -m * (w2 * v0 - w0 * v2)
-    c2 = -m * (w0 * v1 - w1 * v0)
-    k0 = -(w1 * jr2 * w2 - w2 * jr1 * w1)
-    k1 = -(w2 * jr0 * w0 - w0 * jr2 * w2)
-    k2 = -(w0 * jr1 * w1 - w1 * jr0 * w0)
+    c0, c1, c2, k0, k1, k2 = rigid_body_coriolis(m, prm[J_RB:J_RB + 3], v0, v1, v2, w0, w1, w2)
     # model accelerations (v̇*, ω̇*)
-    a0 = (c0 + f0 + u[0] - d0) / (m + ma0)
-    a1 = (c1 + f1 - d1) / (m + ma1)
-    a2 = (c2 + f2 - d2) / (m + ma2)
-    b0 = (k0 + t0 + u[1] - e0) / (jr0 + ja0)
-    b1 = (k1 + t1 + u[2] - e1) / (jr1 + ja1)
-    b2 = (k2 + t2 + u[3] - e2) / (jr2 + ja2)
+    a0 = (c0 + f0 + u[0] + fh0) / (m + ma0)
+    a1 = (c1 + f1 + fh1) / (m + ma1)
+    a2 = (c2 + f2 + fh2) / (m + ma2)
+    b0 = (k0 + t0 + u[1] + th0) / (jr0 + ja0)
+    b1 = (k1 + t1 + u[2] + th1) / (jr1 + ja1)
+    b2 = (k2 + t2 + u[3] + th2) / (jr2 + ja2)
     # callback force (body) -> world, torque stays in the body frame
-    F0 = -d0 - ma0 * a0
-    F1 = -d1 - ma1 * a1
-    F2 = -d2 - ma2 * a2
-    out[0] = r00 * F0 + r01 * F1 + r02 * F2
-    out[1] = r10 * F0 + r11 * F1 + r12 * F2
-    out[2] = r20 * F0 + r21 * F1 + r22 * F2
-    out[3] = -e0 - ja0 * b0
-    out[4] = -e1 - ja1 * b1
-    out[5] = -e2 - ja2 * b2
+    out[0], out[1], out[2] = rotate(R, fh0 - ma0 * a0, fh1 - ma1 * a1, fh2 - ma2 * a2)
+    out[3] = th0 - ja0 * b0
+    out[4] = th1 - ja1 * b1
+    out[5] = th2 - ja2 * b2
     return True
 
 
