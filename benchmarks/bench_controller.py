@@ -34,7 +34,7 @@ from baseline import BareStep  # noqa: E402
 
 from uuv_mujoco.closed_loop import run  # noqa: E402
 from uuv_mujoco.paper import controller as ref_module  # noqa: E402
-from uuv_mujoco.paper import fast  # noqa: E402
+from uuv_mujoco.paper import fast, solvers  # noqa: E402
 from uuv_mujoco.plant.model_file import load_vehicle  # noqa: E402
 from uuv_mujoco.plant.mujoco_plant import MujocoPlant  # noqa: E402
 from uuv_mujoco.scenario import load_scenario  # noqa: E402
@@ -96,9 +96,9 @@ def _solver_arguments(ctrl, states, times):
         r_args.append(a)
         return r_orig(*a)
 
-    def z_rec(b, D, rho, eps, sigma):
+    def z_rec(b, D, rho, eps, sigma, out):
         z_args.append((np.array(b, float), np.array(D, float), rho, eps, sigma))
-        return z_orig(b, D, rho, eps, sigma)
+        return z_orig(b, D, rho, eps, sigma, out)
 
     ref_module._solve_r_plus, ref_module._solve_z_plus = r_rec, z_rec
     try:
@@ -130,7 +130,7 @@ def measure(evals: int = 20000, rounds: int = 7) -> dict:
 
     disc = sc.controller(veh, form="discrete")
     cont = sc.controller(veh, form="continuous")
-    bisect_kernel = _kernel_with(fast._solve_r_plus_bisect, fast._solve_z_plus_bisect)
+    bisect_kernel = _kernel_with(solvers.solve_r_plus_bisect, solvers.solve_z_plus_bisect)
 
     def evaluation(ctrl, kernel=None):
         """p_d sample + kernel, as the closed loop calls them (``kernel``: another compiled kernel)."""
@@ -216,10 +216,10 @@ def measure(evals: int = 20000, rounds: int = 7) -> dict:
         "kernel_discrete": in_loop(disc, fast.control_kernel),
         "kernel_discrete_bisect": in_loop(disc, bisect_kernel),
         "kernel_continuous": in_loop(cont, fast.control_kernel),
-        "r_closed": r_solve(fast._solve_r_plus),
-        "r_bisect": r_solve(fast._solve_r_plus_bisect),
-        "z_newton": z_solve(fast._solve_z_plus),
-        "z_bisect": z_solve(fast._solve_z_plus_bisect),
+        "r_closed": r_solve(solvers.solve_r_plus),
+        "r_bisect": r_solve(solvers.solve_r_plus_bisect),
+        "z_newton": z_solve(solvers.solve_z_plus),
+        "z_bisect": z_solve(solvers.solve_z_plus_bisect),
     }
     best = {k: float("inf") for k in timers}
     for _ in range(rounds):  # interleaved: each round times everything once

@@ -6,8 +6,8 @@ largest root where there are several (README, "The discrete-time law").
 
 Two references, both bisections:
 
-* the kept solvers (``_solve_r_plus_bisect``, ``_solve_z_plus_bisect``, numpy and numba), the
-  solvers before this change. Their own error is bounded, not rounding-level: 80 halvings
+* the kept solvers (``solve_r_plus_bisect``, ``solve_z_plus_bisect`` of uuv_mujoco.paper.solvers,
+  and their numpy text in tests/reference_solvers.py), the solvers before this change. Their own error is bounded, not rounding-level: 80 halvings
   resolve s only to (b/c0)·2⁻⁸⁰, and √(s² + σ) − √σ cancels for s ≪ √σ. They are compared
   to within 1e-12 relative plus that bound (first order, computed case by case);
 * an exact one here: bisection on the float bit pattern (to the last bit), of the equation with
@@ -28,8 +28,8 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from uuv_mujoco.paper import controller as ref
-from uuv_mujoco.paper import fast
+import reference_solvers as reference
+from uuv_mujoco.paper import solvers
 
 U = 2.0**-53  # unit roundoff
 RTOL = 1e-12
@@ -166,12 +166,12 @@ def _old_r_error_bound(s, bn, c0, N, rho, eps, sigma):
 
 def _check_r(bn, c0, N, rho, eps, sigma):
     """All the claims about one r⁺ solve; returns (new, old, exact)."""
-    new_np = ref._solve_r_plus(bn, c0, N, rho, eps, sigma)
-    new = fast._solve_r_plus(bn, c0, N, rho, eps, sigma)
+    new = solvers.solve_r_plus(bn, c0, N, rho, eps, sigma)
     exact = _largest_root_r(bn, c0, N, rho, eps, sigma)
-    old = fast._solve_r_plus_bisect(bn, c0, N, rho, eps, sigma)
+    old = solvers.solve_r_plus_bisect(bn, c0, N, rho, eps, sigma)
+    old_np = reference.solve_r_plus_bisect(bn, c0, N, rho, eps, sigma)
     args = (bn, c0, N, rho, eps, sigma)
-    assert abs(new - new_np) <= 1e-14 * new, (args, new, new_np)
+    assert abs(old - old_np) <= 1e-14 * old, (args, old, old_np)
     assert abs(new - exact) <= RTOL * exact, (args, new, exact)
     # the residual of the original equation: rounding level (one ulp of s times the slope)
     w = math.sqrt(new * new + sigma)
@@ -257,9 +257,9 @@ def test_r_plus_closed_form_alone_and_its_newton_polish(draw):
     worst = 0.0
     for a in zip(*draw(rng, 20000)):
         exact = _largest_root_r(*a)
-        s0 = fast._r_plus_closed_form(*a)
+        s0 = solvers.r_plus_closed_form(*a)
         worst = max(worst, abs(s0 - exact) / exact)
-        s, k = fast._r_plus_newton(*a, s0)
+        s, k = solvers.r_plus_newton(*a, s0)
         assert k in (1, 2), (a, k)
         assert abs(s - exact) <= RTOL * exact, (a, s, exact)
         steps[k] += 1
@@ -276,18 +276,18 @@ def test_solves_are_total():
         for i in range(3000):
             a = tuple(10 ** rng.uniform(-300, 300, 6))
             hi = a[0] / a[1]
-            for solve in (fast._solve_r_plus, ref._solve_r_plus) if i < 500 else (fast._solve_r_plus,):
+            for solve in (solvers.solve_r_plus, reference.solve_r_plus_bisect) if i < 500 else (solvers.solve_r_plus,):
                 s = solve(*a)
                 assert 0.0 <= s <= hi, (a, s)
             b, D = rng.normal(size=3) * 10 ** rng.uniform(-300, 300), 10 ** rng.uniform(-300, 300, 3)
             rho, eps, sigma = 10 ** rng.uniform(-300, 300, 3)
-            fast._solve_z_plus_bisect(b, D, rho, eps, sigma, out_old)
+            solvers.solve_z_plus_bisect(b, D, rho, eps, sigma, out_old)
             lim = np.abs(b / D) * (1.0 + 1e-12)
             if np.all(np.abs(out_old) <= lim):
-                fast._solve_z_plus(b, D, rho, eps, sigma, out)
+                solvers.solve_z_plus(b, D, rho, eps, sigma, out)
                 assert np.all(np.abs(out) <= lim), (b, D, rho, eps, sigma, out)
                 if i < 500:
-                    assert np.all(np.abs(ref._solve_z_plus(b, D, rho, eps, sigma)) <= lim)
+                    assert np.all(np.abs(reference.solve_z_plus_bisect(b, D, rho, eps, sigma)) <= lim)
 
 
 def test_r_plus_three_roots_at_a_test_state():
@@ -306,15 +306,15 @@ def test_r_plus_three_roots_at_a_test_state():
 
 def test_r_plus_edge_cases():
     c0 = 110.0
-    assert ref._solve_r_plus(0.0, c0, 1e4, 100.0, 1.0, 0.01) == 0.0
-    assert fast._solve_r_plus(0.0, c0, 1e4, 100.0, 1.0, 0.01) == 0.0
-    assert fast._solve_r_plus(3.0, c0, 0.0, 1.0, 1.0, 0.01) == pytest.approx(3.0 / c0, rel=1e-15)
+    assert reference.solve_r_plus_bisect(0.0, c0, 1e4, 100.0, 1.0, 0.01) == 0.0
+    assert solvers.solve_r_plus(0.0, c0, 1e4, 100.0, 1.0, 0.01) == 0.0
+    assert solvers.solve_r_plus(3.0, c0, 0.0, 1.0, 1.0, 0.01) == pytest.approx(3.0 / c0, rel=1e-15)
     # ρ_m = 0: the gain is N/ε at every s
-    assert fast._solve_r_plus(3.0, c0, 5.0, 0.0, 0.5, 0.01) == pytest.approx(3.0 / (c0 + 10.0), rel=1e-15)
+    assert solvers.solve_r_plus(3.0, c0, 5.0, 0.0, 0.5, 0.01) == pytest.approx(3.0 / (c0 + 10.0), rel=1e-15)
     # N/(c0 ε) = 1e28: the root is ~ b/c0 · 1e-28; 80 halvings of [0, b/c0] cannot resolve it and the
     # kept bisection returns 0, the closed form the root
     a = (1.0, 1.0, 1e16, 1.0, 1e-12, 1e-12)
-    assert fast._solve_r_plus_bisect(*a) == 0.0
+    assert solvers.solve_r_plus_bisect(*a) == 0.0
     new, _, exact = _check_r(*a)
     assert new > 0.0 and abs(new - exact) <= 1e-12 * exact
 
@@ -332,17 +332,17 @@ def _z_draw(rng):
 
 def _check_z(b, D, rho, eps, sigma):
     out_new, out_old = np.zeros(3), np.zeros(3)
-    fast._solve_z_plus(b, D, rho, eps, sigma, out_new)
-    fast._solve_z_plus_bisect(b, D, rho, eps, sigma, out_old)
-    new_np = ref._solve_z_plus(b, D, rho, eps, sigma)
+    solvers.solve_z_plus(b, D, rho, eps, sigma, out_new)
+    solvers.solve_z_plus_bisect(b, D, rho, eps, sigma, out_old)
+    old_np = reference.solve_z_plus_bisect(b, D, rho, eps, sigma)
     s_exact = _largest_root_z(b, D, rho, eps, sigma)
     g = rho * rho / (rho * _m(s_exact, sigma) + eps)
     z_exact = b / (D + g)
     scale = max(float(np.max(np.abs(z_exact))), 1e-300)
     args = (b, D, rho, eps, sigma)
-    assert np.max(np.abs(out_new - new_np)) <= 1e-13 * scale, args
+    assert np.max(np.abs(out_old - old_np)) <= 1e-13 * scale, args
     assert np.max(np.abs(out_new - z_exact)) <= RTOL * scale, (args, out_new, z_exact)
-    s, its = fast._z_plus_norm(b, D, rho, eps, sigma)
+    s, its = solvers.z_plus_norm(b, D, rho, eps, sigma)
     # the residual of s = ‖b/(D + γ2(s))‖ at rounding level (one ulp of s times the slope); the
     # kernel takes norms by squaring, so below √(smallest normal) = 2⁻⁵¹¹ its s underflows to 0
     # (b ~ 1e-220 drawn by Hypothesis: z⁺ itself is still right, checked above)
@@ -385,7 +385,7 @@ def test_z_plus_newton_matches_bisection(b, bscale, J, spread, dt, kz, rho, eps,
 def test_z_plus_random_sweep_and_its_iterations():
     rng = np.random.default_rng(31)
     its = np.array([_check_z(*_z_draw(rng)) for _ in range(10000)])
-    assert its.max() <= fast._Z_ITERATIONS - 1  # always converged, not stopped by the cap
+    assert its.max() <= solvers._Z_ITERATIONS - 1  # always converged, not stopped by the cap
     assert np.mean(its) < 2.5 and np.percentile(its, 99) <= 6, (np.mean(its), np.percentile(its, 99))
 
 
@@ -395,6 +395,6 @@ def test_z_plus_equal_inertias_is_the_r_plus_equation():
     for _ in range(200):
         b, D, rho, eps, sigma = _z_draw(rng)
         D = np.full(3, D[0])
-        s, its = fast._z_plus_norm(b, D, rho, eps, sigma)
-        s_r = fast._solve_r_plus(float(np.linalg.norm(b)), D[0], rho * rho, rho, eps, sigma)
+        s, its = solvers.z_plus_norm(b, D, rho, eps, sigma)
+        s_r = solvers.solve_r_plus(float(np.linalg.norm(b)), D[0], rho * rho, rho, eps, sigma)
         assert abs(s - s_r) <= 1e-12 * s_r and its <= 2, (b, D, rho, eps, sigma, s, s_r, its)

@@ -41,8 +41,9 @@ the period under backward Euler, keeping only the stiff part and the known coupl
 
 r⁺ is parallel to r/Δ − M⁻¹e_p, and z⁺ = b/(D + γ2), so each is one scalar equation: r⁺'s is
 a quartic solved in closed form and polished by a Newton step, z⁺'s an octic solved by Newton
-from that closed form (README, "The discrete-time law"; the former bisections are kept as the
-reference in tests/test_closed_form_solves.py). As Δ → 0, r⁺ → r and z⁺ → z: the continuous
+from that closed form (README, "The discrete-time law"). Both are the compiled solves of
+:mod:`.solvers`, which the kernel calls too (the former bisections, in numpy, are the reference
+of tests/test_closed_form_solves.py, in tests/reference_solvers.py). As Δ → 0, r⁺ → r and z⁺ → z: the continuous
 law. Everything else is unchanged, and (27) is the exact derivative of the ū1 actually
 implemented (implicit differentiation of r⁺), so Y2 keeps its 23-entry structure and (27),
 (28) hold as identities (``tests/test_controller_identities.py``). This follows the implicit
@@ -61,6 +62,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import rotation
+from .solvers import solve_r_plus as _solve_r_plus
+from .solvers import solve_z_plus as _solve_z_plus
 from .trajectory import TrajectorySample
 from .vehicle import Y1 as regressor_Y1
 
@@ -218,280 +221,6 @@ def norm_m(y, sigma):
     return np.sqrt(y @ y + sigma) - np.sqrt(sigma)
 
 
-_BISECTIONS = 80
-#: Newton steps allowed to polish the closed-form r⁺ (one is enough over tests/test_closed_form_solves.py's
-#: ranges); a step below _NEWTON_DONE relative ends a polish or a Newton iteration: by quadratic
-#: convergence the error left is then at rounding level
-_POLISH_STEPS = 3
-_NEWTON_DONE = 1e-8
-_Z_ITERATIONS = 100
-#: κ, ν, β inside which the closed form is used (and tested, with every power in range)
-_BOX_LO, _BOX_HI = 1e-30, 1e30
-
-
-def _solve_r_plus_bisect(bn, c0, N, rho_m, eps, sigma) -> float:
-    """The reference: s = ‖r⁺‖ by bisection on [0, bn/c0] (the solver before the closed form).
-
-    The left side is 0 at s = 0 and at least bn at bn/c0, so a root lies in between; the
-    bisection is deterministic and returns the lower end of its final bracket. Its limits:
-    80 halvings resolve s only to bn/c0 · 2⁻⁸⁰, and √(s² + σ) − √σ cancels for s ≪ √σ.
-    """
-    sq = np.sqrt(sigma)
-    lo, hi = 0.0, bn / c0
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if mid * (c0 + N / (rho_m * (np.sqrt(mid * mid + sigma) - sq) + eps)) < bn:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-15 * hi:
-            break
-    return lo
-
-
-def _cubic_largest_root(A, B, C) -> float:
-    """The largest real root of y³ + A y² + B y + C: Cardano or Viète, then two Newton steps.
-
-    Solved for y/S, S = max(|A|, √|B|, ∛|C|), so that no power of the coefficients overflows.
-    """
-    S = max(abs(A), np.sqrt(abs(B)), np.cbrt(abs(C)))
-    if S == 0.0:
-        return 0.0
-    A = A / S
-    B = B / S / S
-    C = C / S / S / S
-    a3 = A / 3.0
-    p3 = (B - A * a3) / 3.0
-    h = 0.5 * (C - a3 * B + 2.0 * a3 * a3 * a3)
-    disc = h * h + p3 * p3 * p3
-    if disc >= 0.0:  # one real root, t − a3 (Cardano), and −t/2 − a3 ± i(√3/2)(c − d)
-        c = np.cbrt(-h - np.sqrt(disc)) if h >= 0.0 else np.cbrt(-h + np.sqrt(disc))
-        d = -p3 / c if c != 0.0 else 0.0
-        t = c + d
-        re = -0.5 * t - a3
-        im = 0.8660254037844386 * (c - d)
-        others = re * re + im * im
-    else:  # three real roots (Viète); t is the largest
-        sp = np.sqrt(-p3)
-        th = np.arccos(min(1.0, max(-1.0, h / (p3 * sp)))) / 3.0 if p3 * sp != 0.0 else 0.0
-        t = 2.0 * sp * np.cos(th)
-        y1 = 2.0 * sp * np.cos(th - 2.0943951023931957) - a3  # the other two, at ∓2π/3
-        others = y1 * (2.0 * sp * np.cos(th + 2.0943951023931957) - a3)
-    y = t - a3
-    if abs(t) + abs(a3) > 1e3 * abs(y) and others != 0.0:  # t − a3 cancels: from the product of the roots, −C
-        y = -C / others
-    for _ in range(2):
-        dP = (3.0 * y + 2.0 * A) * y + B
-        if dP != 0.0:
-            y -= (((y + A) * y + B) * y + C) / dP
-    return y * S
-
-
-def _r_plus_closed_form(bn, c0, N, rho_m, eps, sigma) -> float:
-    """The largest s ≥ 0 with s (c0 + N/(ρ_m m(s) + ε)) = bn, m(s) = √(s² + σ) − √σ: Ferrari.
-
-    With q = √σ, κ = ρ_m q/ε, ν = N/(c0 ε), β = bn/(c0 q), B = 1 + ν and x = m/q, the equation
-    is √(x(x+2)) (κx + B) = β (κx + 1), and its roots x ≥ 0 are those of the quartic
-    x(x+2)(κx+B)² − β²(κx+1)². With y the largest real root of the resolvent
-    y³ − 2β(1−κ) y² + (κ²β² + 2κB − B²) y + 2κ²βν and u = κβν/y, the quartic is
-    [κx² + (κ+B−p)x + (B+u−r)] [κx² + (κ+B+p)x + (B+u+r)], r = √((B+u)² + β²),
-    p = (κ(B+β²) + u(B+κ))/r. The first factor's constant is < 0: it holds exactly one positive
-    root; the second holds the other two positive roots when there are three. Each difference
-    that can cancel is formed another way (README, "The discrete-time law").
-    """
-    if bn == 0.0:
-        return 0.0
-    bn, c0, N, rho_m, eps, sigma = (np.float64(a) for a in (bn, c0, N, rho_m, eps, sigma))
-    q = np.sqrt(sigma)
-    k = rho_m * q / eps
-    nu = N / (c0 * eps)
-    be = bn / (c0 * q)
-    if not (_BOX_LO <= k <= _BOX_HI and _BOX_LO <= nu <= _BOX_HI and _BOX_LO <= be <= _BOX_HI):
-        # outside the box the formulas are not used; the gain N/ε (exact as κ, ν or β → 0) starts the
-        # Newton polish, and the bisection takes over if that does not converge
-        return bn / (c0 + N / eps)
-    B = 1.0 + nu
-    A = -2.0 * be * (1.0 - k)
-    kb2 = k * k * be * be
-    y = _cubic_largest_root(A, kb2 + 2.0 * k * B - B * B, 2.0 * k * k * be * nu)
-    if not (y != 0.0):
-        return bn / (c0 + N / eps)  # not reached over the tested ranges; Newton and the fallback follow
-    u = k * be * nu / y
-    # B + u directly, or from the resolvent: B + u = (B² − κ²β² − y(y + A))/(2κ), whichever cancels less;
-    # if both cancel (by more than 1e3), two Newton steps on the cubic that v = B + u solves:
-    # 2κv³ + (κ²β² − 4κB − B²)v² + 2(B³ + κB² − κ²β² − κβ²ν)v + κ²β² + 2κβ²νB − B⁴
-    Bu = B + u
-    big = B + abs(u)
-    t1 = B * B - kb2
-    t2 = y * (y + A)
-    if big * abs(t1 - t2) > (B * B + kb2 + abs(t2)) * abs(Bu):
-        Bu = (t1 - t2) / (2.0 * k)
-        big = (B * B + kb2 + abs(t2)) / (2.0 * k)
-    if big > 1e3 * abs(Bu):
-        kbn = k * be * be * nu
-        c2 = kb2 - 4.0 * k * B - B * B
-        c1 = 2.0 * (B * B * B + k * B * B - kb2 - kbn)
-        c0v = kb2 + 2.0 * kbn * B - B * B * B * B
-        for _ in range(2):
-            dP = (6.0 * k * Bu + 2.0 * c2) * Bu + c1
-            if dP != 0.0:
-                Bu -= (((2.0 * k * Bu + c2) * Bu + c1) * Bu + c0v) / dP
-    r = np.sqrt(Bu * Bu + be * be)
-    # p r = κ(B + β²) + u(B + κ) = κβ² − B² + (B + u)(B + κ), whichever cancels less
-    pr = k * (B + be * be) + u * (B + k)
-    pr2 = k * be * be - B * B + Bu * (B + k)
-    if (k * (B + be * be) + abs(u) * (B + k)) * abs(pr2) > (k * be * be + B * B + abs(Bu) * (B + k)) * abs(pr):
-        pr = pr2
-    p = pr / r
-    # the factors' constants: their product is −β²
-    if Bu >= 0.0:
-        Cp = Bu + r
-        Cm = -be * be / Cp
-    else:
-        Cm = Bu - r
-        Cp = -be * be / Cm
-    # the factors' x-coefficients κ + B ∓ p; the one that can cancel, directly or from their product
-    # (κ + B)² − p² = B² + 2κB − κ²β² − 2κu, whichever cancels less
-    prod = B * B + 2.0 * k * B - kb2 - 2.0 * k * u
-    prod_big = B * B + 2.0 * k * B + kb2 + 2.0 * k * abs(u)
-    Lm = k + B - p
-    Lp = k + B + p
-    if p <= 0.0:
-        if (k + B - p) * abs(prod) > prod_big * abs(Lp):
-            Lp = prod / Lm
-    elif (k + B + p) * abs(prod) > prod_big * abs(Lm):
-        Lm = prod / Lp
-    sd = np.sqrt(Lm * Lm - 4.0 * k * Cm)
-    x = -2.0 * Cm / (Lm + sd) if Lm >= 0.0 else (sd - Lm) / (2.0 * k)
-    # three positive roots need the quartic's x² coefficient < 0 < its x coefficient (Descartes); then the
-    # second factor holds two of them when Lp < 0: keep the largest
-    if Lp < 0.0 and kb2 > B * B + 4.0 * k * B and k * be * be < B * B:
-        d2 = Lp * Lp - 4.0 * k * Cp
-        if d2 >= 0.0:
-            x = max(x, (np.sqrt(d2) - Lp) / (2.0 * k))
-    return q * np.sqrt(x * (x + 2.0))
-
-
-def _r_plus_newton(bn, c0, N, rho_m, eps, sigma, s) -> tuple[float, int]:
-    """Polish s by Newton steps on s (c0 + N/(ρ_m m(s) + ε)) = bn; returns (s, steps taken), −1 if not converged."""
-    bn, c0, N, rho_m, eps, sigma, s = (np.float64(a) for a in (bn, c0, N, rho_m, eps, sigma, s))
-    q = np.sqrt(sigma)
-    hi = bn / c0
-    for i in range(_POLISH_STEPS):
-        w = np.sqrt(s * s + sigma)
-        Dn = rho_m * (s * s / (w + q)) + eps
-        g = N / Dn
-        dF = c0 + g - g * rho_m * s * s / (w * Dn)
-        if not (dF > 0.0):
-            return s, -1
-        s_new = min(hi, max(0.0, s - (s * (c0 + g) - bn) / dF))
-        if abs(s_new - s) <= _NEWTON_DONE * s_new:
-            return s_new, i + 1
-        s = s_new
-    return s, -1
-
-
-def _solve_r_plus(bn, c0, N, rho_m, eps, sigma) -> float:
-    """s = ‖r⁺‖ ≥ 0 with s (c0 + N/(ρ_m ‖r⁺‖_m + ε)) = bn, c0 = 1/Δ + k_r: the largest root.
-
-    The closed form (:func:`_r_plus_closed_form`) polished by Newton on this equation (one step
-    over the tested ranges); the bisection only if the polish did not converge (never there).
-    """
-    with np.errstate(all="ignore"):  # numpy arithmetic: an overflow is an inf, and the bisection takes over
-        s, steps = _r_plus_newton(bn, c0, N, rho_m, eps, sigma, _r_plus_closed_form(bn, c0, N, rho_m, eps, sigma))
-        if steps < 0 or not (s >= 0.0):  # never over the tested ranges
-            return _solve_r_plus_bisect(bn, c0, N, rho_m, eps, sigma)
-    return s
-
-
-def _solve_z_plus_bisect(b, D, rho, eps, sigma) -> np.ndarray:
-    """The reference: z⁺ by bisection on s = ‖z⁺‖ in [0, ‖b/D‖] (the solver before Newton)."""
-    sq = np.sqrt(sigma)
-    rho2 = rho * rho
-
-    def excess(s):
-        g = rho2 / (rho * (np.sqrt(s * s + sigma) - sq) + eps)
-        x = b / (D + g)
-        return np.sqrt(x @ x) - s
-
-    lo, hi = 0.0, float(np.sqrt((b / D) @ (b / D)))
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if excess(mid) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-15 * hi:
-            break
-    g = rho2 / (rho * (np.sqrt(hi * hi + sigma) - sq) + eps)
-    return b / (D + g)
-
-
-def _z_plus_norm(b, D, rho, eps, sigma) -> tuple[float, int]:
-    """s = ‖z⁺‖ with s = ‖b/(D + γ2(s))‖, γ2(s) = ρ²/(ρ m(s) + ε), and the Newton iterations it took.
-
-    Cleared of denominators this is a polynomial of degree 8 in m (2 + 2 per distinct D_i; the r⁺
-    quartic only when the D_i are equal), past the reach of a formula. Start: the closed form of r⁺
-    with c0 = ‖b‖/‖b/D‖ (exact when the D_i are equal, and as γ2 → 0); then Newton on
-    E(s) = s − ‖b/(D + γ2(s))‖, kept inside a bracket [lo, hi] with E(lo) < 0 < E(hi) (initially
-    [0, ‖b/D‖]) by a bisection step whenever Newton would leave it.
-    """
-    b = np.asarray(b, float)
-    D = np.asarray(D, float)
-    rho, eps, sigma = np.float64(rho), np.float64(eps), np.float64(sigma)
-    bb = b @ b
-    H = np.sqrt((b / D) @ (b / D))
-    if bb == 0.0 or rho == 0.0 or H == 0.0:
-        return H, 0
-    nb = np.sqrt(bb)
-    q = np.sqrt(sigma)
-    rho2 = rho * rho
-    s = min(H, _r_plus_closed_form(nb, nb / H, rho2, rho, eps, sigma))
-    if not (s >= 0.0):
-        s = 0.5 * H
-    lo, hi = 0.0, H
-    for it in range(1, _Z_ITERATIONS + 1):
-        w = np.sqrt(s * s + sigma)
-        Dn = rho * (s * s / (w + q)) + eps
-        g = rho2 / Dn
-        x = b / (D + g)
-        a2 = x @ x
-        a3 = x @ (x / (D + g))
-        ps = np.sqrt(a2)
-        E = s - ps
-        if E == 0.0 or not (ps > 0.0):
-            return s, it
-        if E < 0.0:
-            lo = s
-        else:
-            hi = s
-        dE = 1.0 - g * (rho / Dn) * (s / w) * a3 / ps  # 1 − dψ/ds, dγ2/dm = −γ2²/ρ, dm/ds = s/w
-        s_new = s - E / dE if dE > 0.0 else lo - 1.0
-        if lo < s_new < hi:
-            if abs(s_new - s) <= _NEWTON_DONE * s_new:
-                return s_new, it
-            s = s_new
-        else:
-            s = 0.5 * (lo + hi)
-            if hi - lo <= 4e-16 * hi:
-                return s, it
-    return s, _Z_ITERATIONS
-
-
-def _solve_z_plus(b, D, rho, eps, sigma) -> np.ndarray:
-    """z⁺ with (D + γ2(‖z⁺‖_m)) z⁺ = b, γ2(m) = ρ²/(ρ m + ε), D > 0 entrywise.
-
-    z⁺ = b/(D + γ2(s)) with s = ‖z⁺‖ the root of a scalar equation on [0, ‖b/D‖] found by
-    :func:`_z_plus_norm` (the largest root where there are several, as for r⁺: checked, not proved).
-    """
-    with np.errstate(all="ignore"):  # numpy arithmetic: an overflow is an inf, and the bisection takes over
-        s, _ = _z_plus_norm(b, D, rho, eps, sigma)
-        g = rho * rho / (rho * (s * s / (np.sqrt(s * s + sigma) + np.sqrt(sigma))) + eps)
-        if not (s >= 0.0 and 0.0 <= g < np.inf):  # an overflow; never over the tested ranges
-            return _solve_z_plus_bisect(b, D, rho, eps, sigma)
-        return b / (D + g)
-
-
 def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
@@ -625,7 +354,7 @@ class Controller:
             # Discrete-time form: the same feedback at r⁺, the backward-Euler prediction of r over
             # one period of (23)'s stiff part: (1/Δ + k_r + γ1(‖r⁺‖_m)) r⁺ = r/Δ − M⁻¹e_p.
             b = r / dt - Mi_ep
-            s_plus = _solve_r_plus(float(np.sqrt(b @ b)), 1.0 / dt + G.kr, N, rho1_m, G.eps1, sigma)
+            s_plus = _solve_r_plus(float(np.sqrt(b @ b)), 1.0 / dt + G.kr, float(N), float(rho1_m), G.eps1, sigma)
             nbs = float(np.sqrt(b @ b))
             r_fb = b * (s_plus / nbs) if nbs > 0.0 else np.zeros(3)
             # ‖r⁺‖_m as the solve uses it, without cancellation: s²/(√(s² + σ) + √σ)
@@ -704,7 +433,9 @@ class Controller:
             # backward Euler of (32)'s stiff part with Ĵ = θ̂2[0:3]:
             # (Ĵ/Δ + k_z + γ2(‖z⁺‖_m)) z⁺ = Ĵ z/Δ − B_μᵀ r
             Jh = self.J_predict
-            z_fb = _solve_z_plus(Jh * z / dt - bmu_t_r, Jh / dt + G.kz, rho2, G.eps2, sigma)
+            z_fb = np.empty(3)
+            _solve_z_plus(np.ascontiguousarray(Jh * z / dt - bmu_t_r, dtype=float),
+                          np.ascontiguousarray(Jh / dt + G.kz, dtype=float), float(rho2), G.eps2, sigma, z_fb)
         nzm = norm_m(z_fb, sigma)
         u2 = (
             _cross(v, M * v)
