@@ -1,5 +1,5 @@
 """Desired trajectories: each derivative against central differences of the one below it, the
-fast sample path against the array path, and the speed bounds Theorem 1 uses."""
+compiled kernels against numpy references kept here, and the speed bounds Theorem 1 uses."""
 
 import numpy as np
 import pytest
@@ -29,12 +29,49 @@ def test_each_derivative_is_the_derivative_of_the_one_below(name):
         assert np.all(err <= 1e-6 * scale + 1e-9), (name, t, err.ravel(), scale.ravel())
 
 
+def _soft_start_numpy(traj, t):
+    """(48)-(49) in numpy, the reference for the compiled kernel (the package samples through it only)."""
+    a = np.asarray(traj.amplitude, float)
+    k = traj.k
+    s = np.maximum(t - np.asarray(traj.tau, float), 0.0)
+    on = (t - np.asarray(traj.tau, float)) >= 0.0
+    f = np.exp(-k * s**3)
+    pd = np.where(on, a * (1.0 - f), 0.0)
+    dpd = np.where(on, 3.0 * a * k * s**2 * f, 0.0)
+    ddpd = np.where(on, a * f * (6.0 * k * s - 9.0 * k**2 * s**4), 0.0)
+    dddpd = np.where(on, a * f * (6.0 * k - 54.0 * k**2 * s**3 + 27.0 * k**3 * s**6), 0.0)
+    return np.array([pd, dpd, ddpd, dddpd])
+
+
+def _helix_numpy(traj, t):
+    """The helix in numpy, the reference for its compiled kernel."""
+    R, w, c = traj.radius, traj.rate, np.asarray(traj.centre, float)
+    ct, st = np.cos(w * t), np.sin(w * t)
+    pd = c + np.array([R * ct, R * st, traj.climb * t])
+    dpd = np.array([-R * w * st, R * w * ct, traj.climb])
+    ddpd = np.array([-R * w**2 * ct, -R * w**2 * st, 0.0])
+    dddpd = np.array([R * w**3 * st, -R * w**3 * ct, 0.0])
+    return np.array([pd, dpd, ddpd, dddpd])
+
+
+NUMPY_REFERENCE = {"soft_start_paper": _soft_start_numpy, "soft_start_default": _soft_start_numpy,
+                   "helix": _helix_numpy}
+
+
+@pytest.mark.parametrize("name", NUMPY_REFERENCE)
+def test_kernel_matches_the_numpy_reference(name):
+    traj = TRAJS[name]
+    for t in (0.0, 3.3, 12.5, 47.0):
+        np.testing.assert_allclose(traj.sample(t), NUMPY_REFERENCE[name](traj, t), rtol=1e-14, atol=1e-14)
+
+
 @pytest.mark.parametrize("name", TRAJS)
-def test_sample_matches_the_call(name):
+def test_the_call_is_the_sample(name):
+    """Calling a trajectory gives its kernel's numbers, bit for bit (one implementation per trajectory)."""
     traj = TRAJS[name]
     for t in (0.0, 3.3, 12.5, 47.0):
         s = traj(t)
-        np.testing.assert_allclose(traj.sample(t), np.array([s.pd, s.dpd, s.ddpd, s.dddpd]), rtol=1e-14, atol=1e-14)
+        assert np.array_equal(traj.sample(t), np.array([s.pd, s.dpd, s.ddpd, s.dddpd])), (name, t)
 
 
 @pytest.mark.parametrize("name", TRAJS)

@@ -119,8 +119,17 @@ class TrajectorySample:
     dddpd: np.ndarray
 
 
+class _Sampled:
+    """What the trajectories share: a sample is their compiled kernel's (:meth:`sample`), as an array
+    or, by calling the trajectory, as a :class:`TrajectorySample` (the same numbers)."""
+
+    def __call__(self, t: float) -> TrajectorySample:
+        s = self.sample(t)
+        return TrajectorySample(s[0].copy(), s[1].copy(), s[2].copy(), s[3].copy())
+
+
 @dataclass(frozen=True)
-class SoftStart:
+class SoftStart(_Sampled):
     """Eqs. (48)-(49): p_d,i = a_i (1 − exp(−k (t − τ_i)³)) for t ≥ τ_i, else 0.
 
     Defaults are the paper's: a = 20 m on each axis, k = 0.05 s⁻³, τ = (0, 10, 20) s.
@@ -137,18 +146,6 @@ class SoftStart:
         if not self.k > 0.0:
             raise ValueError(f"SoftStart k must be positive, got {self.k}")
         object.__setattr__(self, "_prm", self.native()[1])
-
-    def __call__(self, t: float) -> TrajectorySample:
-        a = np.asarray(self.amplitude, float)
-        k = self.k
-        s = np.maximum(t - np.asarray(self.tau, float), 0.0)
-        on = (t - np.asarray(self.tau, float)) >= 0.0
-        f = np.exp(-k * s**3)
-        pd = np.where(on, a * (1.0 - f), 0.0)
-        dpd = np.where(on, 3.0 * a * k * s**2 * f, 0.0)
-        ddpd = np.where(on, a * f * (6.0 * k * s - 9.0 * k**2 * s**4), 0.0)
-        dddpd = np.where(on, a * f * (6.0 * k - 54.0 * k**2 * s**3 + 27.0 * k**3 * s**6), 0.0)
-        return TrajectorySample(pd, dpd, ddpd, dddpd)
 
     def native(self) -> tuple[int, np.ndarray]:
         """(kind, packed parameters) for :func:`sample_kernel`."""
@@ -169,7 +166,7 @@ class SoftStart:
 
 
 @dataclass(frozen=True)
-class Helix:
+class Helix(_Sampled):
     """A helix about the inertial z axis: radius ``radius`` m, angular rate ``rate`` rad/s,
     climbing ``climb`` m/s, centred at ``centre``."""
 
@@ -180,15 +177,6 @@ class Helix:
 
     def __post_init__(self):
         object.__setattr__(self, "_prm", self.native()[1])
-
-    def __call__(self, t: float) -> TrajectorySample:
-        R, w, c = self.radius, self.rate, np.asarray(self.centre, float)
-        ct, st = np.cos(w * t), np.sin(w * t)
-        pd = c + np.array([R * ct, R * st, self.climb * t])
-        dpd = np.array([-R * w * st, R * w * ct, self.climb])
-        ddpd = np.array([-R * w**2 * ct, -R * w**2 * st, 0.0])
-        dddpd = np.array([R * w**3 * st, -R * w**3 * ct, 0.0])
-        return TrajectorySample(pd, dpd, ddpd, dddpd)
 
     def native(self) -> tuple[int, np.ndarray]:
         """(kind, packed parameters) for :func:`sample_kernel`."""
@@ -206,7 +194,7 @@ class Helix:
 
 
 @dataclass(frozen=True)
-class Lawnmower:
+class Lawnmower(_Sampled):
     """A lawnmower survey at constant depth with smooth turns; every derivative is continuous.
 
     Along-lane x = (L/2) tanh(κ sin φ)/tanh κ with φ = πt/T: one lane of length L per period T,
@@ -239,10 +227,6 @@ class Lawnmower:
         out = np.zeros((4, 3)) if out is None else out
         _lawnmower(self._prm, float(t), out)
         return out
-
-    def __call__(self, t: float) -> TrajectorySample:
-        s = self.sample(t)
-        return TrajectorySample(s[0].copy(), s[1].copy(), s[2].copy(), s[3].copy())
 
     def speed_bound(self) -> float:
         """|ẋ| ≤ (L/2)κπ/(T tanh κ) (at mid-lane), |ẏ| ≤ 8d/(3T) (at the turns); their norm bounds ‖ṗ_d‖."""
