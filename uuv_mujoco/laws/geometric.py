@@ -121,6 +121,7 @@ import numpy as np
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.kinematics import rotation_entries
+from ..paper.layout import offsets
 from ..paper.native_abi import LAW_SIGNATURE
 from ..paper.native_abi import at as _at
 from ..paper.native_abi import signal_short_buffer
@@ -143,12 +144,14 @@ COS_FULL = math.cos(math.radians(20.0))
 COS_NONE = math.cos(math.radians(45.0))
 
 # cfg layout
-C_M, C_J, C_KX, C_KV, C_KR, C_KW, C_F0, C_F1, C_HOLD, C_COUP = 0, 3, 6, 7, 8, 9, 10, 11, 12, 13
-N_CFG = 14
+CFG_FIELDS = (("M", 3), ("J", 3), ("KX", 1), ("KV", 1), ("KR", 1), ("KW", 1), ("F0", 1), ("F1", 1), ("HOLD", 1),
+              ("COUP", 1))
+C_M, C_J, C_KX, C_KV, C_KR, C_KW, C_F0, C_F1, C_HOLD, C_COUP, N_CFG = offsets(CFG_FIELDS)
 # out layout
-O_EX, O_EV, O_F, O_DF, O_DDF, O_B1D, O_DB1D, O_DDB1D = 0, 3, 6, 9, 12, 15, 18, 21
-O_WD, O_DWD, O_ER, O_EW, O_U2, O_U1, O_STEER, O_RD = 24, 27, 30, 33, 36, 39, 40, 41
-N_OUT = 50
+OUT_FIELDS = (("EX", 3), ("EV", 3), ("F", 3), ("DF", 3), ("DDF", 3), ("B1D", 3), ("DB1D", 3), ("DDB1D", 3),
+              ("WD", 3), ("DWD", 3), ("ER", 3), ("EW", 3), ("U2", 3), ("U1", 1), ("STEER", 1), ("RD", 9))
+(O_EX, O_EV, O_F, O_DF, O_DDF, O_B1D, O_DB1D, O_DDB1D, O_WD, O_DWD, O_ER, O_EW, O_U2, O_U1, O_STEER, O_RD,
+ N_OUT) = offsets(OUT_FIELDS)
 
 
 @numba.njit(cache=True, inline="always")
@@ -332,12 +335,8 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
 
 
 # buffer of the native law: cfg | ĥ = θ̂1 (6) | ĝ (6) | mode (1: steering) | out
-B_CFG = 0
-B_H = B_CFG + N_CFG
-B_G = B_H + 6
-B_STEER = B_G + 6
-B_OUT = B_STEER + 1
-N_BUF = B_OUT + N_OUT
+BUF_FIELDS = (("CFG", N_CFG), ("H", 6), ("G", 6), ("STEER", 1), ("OUT", N_OUT))
+B_CFG, B_H, B_G, B_STEER, B_OUT, N_BUF = offsets(BUF_FIELDS)
 
 
 @numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)

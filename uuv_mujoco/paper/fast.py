@@ -35,6 +35,7 @@ from .controller import (
 )
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .kinematics import cross, quat_rate, rotate, rotate_t, rotation_entries
+from .layout import offsets
 from .native_abi import LAW_SIGNATURE, at, signal_short_buffer
 from .solvers import solve_r_plus as _solve_r_plus
 from .solvers import solve_z_plus as _solve_z_plus
@@ -42,14 +43,16 @@ from ..vehicle.hydrodynamics import model5_accelerations
 
 __all__ = ["FastController"]
 
-# cfg
-C_M, C_KR, C_KZ, C_ALPHA, C_DELTA1, C_SIGMA, C_EPS1, C_EPS2, C_DT = 0, 3, 4, 5, 6, 7, 8, 9, 10
-C_RHO1_KIND, C_RHO1_P, C_RHO2_KIND, C_RHO2_C, C_JPRED = 11, 12, 15, 16, 17
-N_CFG = 20
-# out
-O_EP, O_EV, O_R, O_UBAR1, O_Z, O_RFB, O_ZFB, O_U2 = 0, 3, 6, 9, 12, 15, 18, 21
-O_U1, O_RHO1_S, O_RHO1_M, O_RHO1_V, O_RHO2, O_PHI_A = 24, 25, 26, 27, 28, 29
-N_OUT = 32
+#: cfg: C_<name> is each field's offset (:func:`~.layout.offsets`), N_CFG the length
+CFG_FIELDS = (("M", 3), ("KR", 1), ("KZ", 1), ("ALPHA", 1), ("DELTA1", 1), ("SIGMA", 1), ("EPS1", 1), ("EPS2", 1),
+              ("DT", 1), ("RHO1_KIND", 1), ("RHO1_P", 3), ("RHO2_KIND", 1), ("RHO2_C", 1), ("JPRED", 3))
+(C_M, C_KR, C_KZ, C_ALPHA, C_DELTA1, C_SIGMA, C_EPS1, C_EPS2, C_DT, C_RHO1_KIND, C_RHO1_P, C_RHO2_KIND, C_RHO2_C,
+ C_JPRED, N_CFG) = offsets(CFG_FIELDS)
+#: out: O_<name>, N_OUT
+OUT_FIELDS = (("EP", 3), ("EV", 3), ("R", 3), ("UBAR1", 3), ("Z", 3), ("RFB", 3), ("ZFB", 3), ("U2", 3), ("U1", 1),
+              ("RHO1_S", 1), ("RHO1_M", 1), ("RHO1_V", 1), ("RHO2", 1), ("PHI_A", 3))
+(O_EP, O_EV, O_R, O_UBAR1, O_Z, O_RFB, O_ZFB, O_U2, O_U1, O_RHO1_S, O_RHO1_M, O_RHO1_V, O_RHO2, O_PHI_A,
+ N_OUT) = offsets(OUT_FIELDS)
 
 
 @numba.njit(cache=True, inline="always")
@@ -390,15 +393,9 @@ def vector_field_kernel(x, u1, u2, M, J, h, g, out):
 
 # -- the law for the native closed loop (:mod:`.native_abi`) -----------------------------------
 # buffer: cfg | θ̂1 (6) | θ̂2 (23) | δ2 (23) | out | Y1 (3×6) | φb (3×6) | Y2 (3×23)
-B_CFG = 0
-B_TH1 = B_CFG + N_CFG
-B_TH2 = B_TH1 + 6
-B_DELTA2 = B_TH2 + N_THETA2
-B_OUT = B_DELTA2 + N_THETA2
-B_Y1 = B_OUT + N_OUT
-B_PHIB = B_Y1 + 18
-B_Y2 = B_PHIB + 18
-N_BUF = B_Y2 + 3 * N_THETA2
+BUF_FIELDS = (("CFG", N_CFG), ("TH1", 6), ("TH2", N_THETA2), ("DELTA2", N_THETA2), ("OUT", N_OUT), ("Y1", 18),
+              ("PHIB", 18), ("Y2", 3 * N_THETA2))
+B_CFG, B_TH1, B_TH2, B_DELTA2, B_OUT, B_Y1, B_PHIB, B_Y2, N_BUF = offsets(BUF_FIELDS)
 
 
 @numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)

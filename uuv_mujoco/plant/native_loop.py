@@ -43,6 +43,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from ..paper.layout import offsets
 from ..paper.trajectory import sample_kernel
 from . import mujoco_log
 from .frames import exploded, paper_state_into
@@ -52,8 +53,8 @@ __all__ = ["loop_chunk", "mj_step_address", "DONE", "EXPLODED", "NONFINITE_INPUT
 
 DONE, EXPLODED, NONFINITE_INPUT, STEP_FAULT, CALLBACK_REPLACED = 0, 1, 2, 3, 4
 # peaks: max |u1|, min u1, max |u2_i|, updates counted, saturation counts (4)
-P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT = 0, 1, 2, 3, 4
-N_PEAKS = 8
+PEAK_FIELDS = (("U1_MAX", 1), ("U1_MIN", 1), ("U2_MAX", 1), ("N", 1), ("SAT", 4))
+P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT, N_PEAKS = offsets(PEAK_FIELDS)
 
 
 @intrinsic

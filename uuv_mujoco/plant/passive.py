@@ -50,6 +50,7 @@ from numba.extending import intrinsic
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from ..paper.kinematics import rotate, rotate_t, rotation_entries
+from ..paper.layout import offsets
 from ..vehicle.hydrodynamics import hydrodynamic_wrench, rigid_body_coriolis
 from . import mujoco_log
 
@@ -63,19 +64,10 @@ class PassiveCallbackError(RuntimeError):
 
 
 # Offsets in a plant's parameter vector (float64); module constants so numba freezes them.
-QPOSADR = 0
-DOFADR = 1
-ACT = 2  # 4 ctrl indices: u1, u2_x, u2_y, u2_z
-M_RB = 6
-J_RB = 7  # 3
-M_A = 10  # 3
-J_A = 13  # 3
-H = 16  # 6
-G = 22  # 6
-WIND = 28  # 3, world frame
-CTRL_LO = 31  # 4
-CTRL_HI = 35  # 4
-N_PARAMS = 39
+# ACT: the 4 ctrl indices of u1, u2_x, u2_y, u2_z; WIND in the world frame; H, G as (45), (46).
+PARAM_FIELDS = (("QPOSADR", 1), ("DOFADR", 1), ("ACT", 4), ("M_RB", 1), ("J_RB", 3), ("M_A", 3), ("J_A", 3),
+                ("H", 6), ("G", 6), ("WIND", 3), ("CTRL_LO", 4), ("CTRL_HI", 4))
+QPOSADR, DOFADR, ACT, M_RB, J_RB, M_A, J_A, H, G, WIND, CTRL_LO, CTRL_HI, N_PARAMS = offsets(PARAM_FIELDS)
 
 
 @intrinsic
