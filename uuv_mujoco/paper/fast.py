@@ -134,6 +134,84 @@ def _row_dot(Y, i, th):
     return acc
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _dX_affine(M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K, r_fb, fb_s, sq,
+               beta, dt, c_dt):
+    """Ẋ = x0 + L v̇ of (27): x0 (:func:`_dX` at v̇ = 0) and the columns of L (from v̇ = e_j, less x0),
+    returned as x0, L00, L10, L20, L01, L11, L21, L02, L12, L22."""
+    x0 = _dX((0.0, 0.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c0 = _dX((1.0, 0.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c1 = _dX((0.0, 1.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c2 = _dX((0.0, 0.0, 1.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    return (x0, c0[0] - x0[0], c0[1] - x0[1], c0[2] - x0[2], c1[0] - x0[0], c1[1] - x0[1], c1[2] - x0[2],
+            c2[0] - x0[0], c2[1] - x0[1], c2[2] - x0[2])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _fill_Y2(Y2, w, phi_a, phi_b, d1):
+    """Y2 of (28) (3, 23) at ω, with φa, φb of (27) in its ū̇1 columns."""
+    w1, w2, w3 = w[0], w[1], w[2]
+    for i in range(3):
+        for j in range(N_THETA2):
+            Y2[i, j] = 0.0
+    Y2[1, 0] = -w3 * w1
+    Y2[2, 0] = w1 * w2
+    Y2[0, 1] = w2 * w3
+    Y2[2, 1] = -w1 * w2
+    Y2[0, 2] = -w2 * w3
+    Y2[1, 2] = w3 * w1
+    for i in range(3):
+        Y2[i, 3 + 2 * i] = -w[i]
+        Y2[i, 4 + 2 * i] = -abs(w[i]) * w[i]
+    Y2[1, 9] = phi_a[2] / d1
+    Y2[2, 16] = -phi_a[1] / d1
+    for j in range(6):
+        Y2[1, 10 + j] = phi_b[2, j] / d1
+        Y2[2, 17 + j] = -phi_b[1, j] / d1
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rho2(cfg, Y2, delta2):
+    """ρ2 of (29): √C ‖Y2 𝟙‖ (the published family, kind 0) or Σ_j δ2_j ‖Y2 e_j‖ (the box, kind 1)."""
+    if int(cfg[C_RHO2_KIND]) == 0:
+        acc = 0.0
+        for i in range(3):
+            row = 0.0
+            for j in range(N_THETA2):
+                row += Y2[i, j]
+            acc += row * row
+        return math.sqrt(cfg[C_RHO2_C]) * math.sqrt(acc)
+    rho2 = 0.0
+    for j in range(N_THETA2):
+        if delta2[j] != 0.0:
+            rho2 += delta2[j] * math.sqrt(Y2[0, j] ** 2 + Y2[1, j] ** 2 + Y2[2, j] ** 2)
+    return rho2
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _write_out(out, ep, ev, r, ubar1, z, r_fb, z_fb, u2, phi_a, u1, rho1_s, rho1_m, rho1_v, rho2):
+    """The law's signals into ``out`` (layout OUT_FIELDS)."""
+    for i in range(3):
+        out[O_EP + i] = ep[i]
+        out[O_EV + i] = ev[i]
+        out[O_R + i] = r[i]
+        out[O_UBAR1 + i] = ubar1[i]
+        out[O_Z + i] = z[i]
+        out[O_RFB + i] = r_fb[i]
+        out[O_ZFB + i] = z_fb[i]
+        out[O_U2 + i] = u2[i]
+        out[O_PHI_A + i] = phi_a[i]
+    out[O_U1] = u1
+    out[O_RHO1_S] = rho1_s
+    out[O_RHO1_M] = rho1_m
+    out[O_RHO1_V] = rho1_v
+    out[O_RHO2] = rho2
+
+
 @numba.njit(cache=True, error_model="numpy")
 def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y2):
     """Eqs. (7)-(31) at one state; writes ``out``, Y1 (3, 6), φb (3, 6), Y2 (3, 23).
@@ -206,18 +284,10 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     fb_s = math.sqrt(r_fb[0] ** 2 + r_fb[1] ** 2 + r_fb[2] ** 2 + sigma)
     beta = N * rho1_m / (Dn * Dn)
     c_dt = 0.0 if dt == 0.0 else 1.0 / (1.0 / dt + K)
-    # Ẋ = x0 + L v̇: x0 at v̇ = 0, the columns of L from v̇ = e_j
-    x0 = _dX((0.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-             K, r_fb, fb_s, sq, beta, dt, c_dt)
-    col = _dX((1.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L00, L10, L20 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
-    col = _dX((0.0, 1.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L01, L11, L21 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
-    col = _dX((0.0, 0.0, 1.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L02, L12, L22 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
+    # Ẋ = x0 + L v̇ (27)
+    x0, L00, L10, L20, L01, L11, L21, L02, L12, L22 = _dX_affine(
+        M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K, r_fb, fb_s, sq, beta, dt,
+        c_dt)
     # v̇ = a0 − M⁻¹Y1θ1, a0 = M⁻¹(−S(ω)Mv + B1u1), from (5)
     Mv = (M[0] * vv[0], M[1] * vv[1], M[2] * vv[2])
     c = cross(ww, Mv)
@@ -228,38 +298,8 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     _phi_b_columns(phi_b, 0, L00, L10, L20, Mi[0], vv[0])
     _phi_b_columns(phi_b, 1, L01, L11, L21, Mi[1], vv[1])
     _phi_b_columns(phi_b, 2, L02, L12, L22, Mi[2], vv[2])
-    # Y2 of (28)
-    w1, w2, w3 = ww
-    for i in range(3):
-        for j in range(N_THETA2):
-            Y2[i, j] = 0.0
-    Y2[1, 0] = -w3 * w1
-    Y2[2, 0] = w1 * w2
-    Y2[0, 1] = w2 * w3
-    Y2[2, 1] = -w1 * w2
-    Y2[0, 2] = -w2 * w3
-    Y2[1, 2] = w3 * w1
-    for i in range(3):
-        Y2[i, 3 + 2 * i] = -w[i]
-        Y2[i, 4 + 2 * i] = -abs(w[i]) * w[i]
-    Y2[1, 9] = phi_a[2] / d1
-    Y2[2, 16] = -phi_a[1] / d1
-    for j in range(6):
-        Y2[1, 10 + j] = phi_b[2, j] / d1
-        Y2[2, 17 + j] = -phi_b[1, j] / d1
-    if int(cfg[C_RHO2_KIND]) == 0:
-        acc = 0.0
-        for i in range(3):
-            row = 0.0
-            for j in range(N_THETA2):
-                row += Y2[i, j]
-            acc += row * row
-        rho2 = math.sqrt(cfg[C_RHO2_C]) * math.sqrt(acc)
-    else:
-        rho2 = 0.0
-        for j in range(N_THETA2):
-            if delta2[j] != 0.0:
-                rho2 += delta2[j] * math.sqrt(Y2[0, j] ** 2 + Y2[1, j] ** 2 + Y2[2, j] ** 2)
+    _fill_Y2(Y2, w, phi_a, phi_b, d1)  # (28)
+    rho2 = _rho2(cfg, Y2, delta2)  # (29)
     bmu_t_r = (r[0], -d1 * r[2], d1 * r[1])  # B_μᵀ r
     if dt == 0.0:
         z_fb = z
@@ -282,21 +322,7 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     u2 = (c[0] - _row_dot(Y2, 0, th2h) - kz * z_fb[0] - bmu_t_r[0] - gz * z_fb[0] / dz,  # (31)
           c[1] - _row_dot(Y2, 1, th2h) - kz * z_fb[1] - bmu_t_r[1] - gz * z_fb[1] / dz,
           c[2] - _row_dot(Y2, 2, th2h) - kz * z_fb[2] - bmu_t_r[2] - gz * z_fb[2] / dz)
-    for i in range(3):
-        out[O_EP + i] = ep[i]
-        out[O_EV + i] = ev[i]
-        out[O_R + i] = r[i]
-        out[O_UBAR1 + i] = ubar1[i]
-        out[O_Z + i] = z[i]
-        out[O_RFB + i] = r_fb[i]
-        out[O_ZFB + i] = z_fb[i]
-        out[O_U2 + i] = u2[i]
-        out[O_PHI_A + i] = phi_a[i]
-    out[O_U1] = u1
-    out[O_RHO1_S] = rho1_s
-    out[O_RHO1_M] = rho1_m
-    out[O_RHO1_V] = rho1_v
-    out[O_RHO2] = rho2
+    _write_out(out, ep, ev, r, ubar1, z, r_fb, z_fb, u2, phi_a, u1, rho1_s, rho1_m, rho1_v, rho2)
 
 
 class FastController(Controller):
