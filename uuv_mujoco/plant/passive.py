@@ -208,12 +208,14 @@ def passive_forces(qpos, qvel, ctrl, qfrc_fluid, prm, out):
         hi = prm[CTRL_HI + k]
         u[k] = lo if c < lo else (hi if c > hi else c)
     # the vehicle's hydrodynamic forces (−h(v_r) v_r, −g(ω) ω of (45)-(46)) and rigid-body Coriolis terms
-    fh0, fh1, fh2, th0, th1, th2 = hydrodynamic_wrench(prm[H:H + 6], prm[G:G + 6], R, vr0, vr1, vr2, w0, w1, w2)
+    h = (prm[H], prm[H + 1], prm[H + 2], prm[H + 3], prm[H + 4], prm[H + 5])  # tuples: no array views
+    g = (prm[G], prm[G + 1], prm[G + 2], prm[G + 3], prm[G + 4], prm[G + 5])
+    fh0, fh1, fh2, th0, th1, th2 = hydrodynamic_wrench(h, g, R, vr0, vr1, vr2, w0, w1, w2)
     m = prm[M_RB]
     ma0, ma1, ma2 = prm[M_A], prm[M_A + 1], prm[M_A + 2]
     ja0, ja1, ja2 = prm[J_A], prm[J_A + 1], prm[J_A + 2]
     jr0, jr1, jr2 = prm[J_RB], prm[J_RB + 1], prm[J_RB + 2]
-    c0, c1, c2, k0, k1, k2 = rigid_body_coriolis(m, prm[J_RB:J_RB + 3], v0, v1, v2, w0, w1, w2)
+    c0, c1, c2, k0, k1, k2 = rigid_body_coriolis(m, (jr0, jr1, jr2), v0, v1, v2, w0, w1, w2)
     # model accelerations (v̇*, ω̇*)
     a0 = (c0 + f0 + u[0] + fh0) / (m + ma0)
     a1 = (c1 + f1 + fh1) / (m + ma1)
