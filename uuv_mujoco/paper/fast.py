@@ -34,19 +34,25 @@ from .controller import (
     Rho2Published,
 )
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from .kinematics import cross, quat_rate, rotate, rotate_t, rotation_entries
+from .layout import offsets
 from .native_abi import LAW_SIGNATURE, at, signal_short_buffer
+from .solvers import solve_r_plus as _solve_r_plus
+from .solvers import solve_z_plus as _solve_z_plus
+from ..vehicle.hydrodynamics import model5_accelerations
 
 __all__ = ["FastController"]
 
-# cfg
-C_M, C_KR, C_KZ, C_ALPHA, C_DELTA1, C_SIGMA, C_EPS1, C_EPS2, C_DT = 0, 3, 4, 5, 6, 7, 8, 9, 10
-C_RHO1_KIND, C_RHO1_P, C_RHO2_KIND, C_RHO2_C, C_JPRED = 11, 12, 15, 16, 17
-N_CFG = 20
-# out
-O_EP, O_EV, O_R, O_UBAR1, O_Z, O_RFB, O_ZFB, O_U2 = 0, 3, 6, 9, 12, 15, 18, 21
-O_U1, O_RHO1_S, O_RHO1_M, O_RHO1_V, O_RHO2, O_PHI_A = 24, 25, 26, 27, 28, 29
-N_OUT = 32
-_BISECTIONS = 80
+#: cfg: C_<name> is each field's offset (:func:`~.layout.offsets`), N_CFG the length
+CFG_FIELDS = (("M", 3), ("KR", 1), ("KZ", 1), ("ALPHA", 1), ("DELTA1", 1), ("SIGMA", 1), ("EPS1", 1), ("EPS2", 1),
+              ("DT", 1), ("RHO1_KIND", 1), ("RHO1_P", 3), ("RHO2_KIND", 1), ("RHO2_C", 1), ("JPRED", 3))
+(C_M, C_KR, C_KZ, C_ALPHA, C_DELTA1, C_SIGMA, C_EPS1, C_EPS2, C_DT, C_RHO1_KIND, C_RHO1_P, C_RHO2_KIND, C_RHO2_C,
+ C_JPRED, N_CFG) = offsets(CFG_FIELDS)
+#: out: O_<name>, N_OUT
+OUT_FIELDS = (("EP", 3), ("EV", 3), ("R", 3), ("UBAR1", 3), ("Z", 3), ("RFB", 3), ("ZFB", 3), ("U2", 3), ("U1", 1),
+              ("RHO1_S", 1), ("RHO1_M", 1), ("RHO1_V", 1), ("RHO2", 1), ("PHI_A", 3))
+(O_EP, O_EV, O_R, O_UBAR1, O_Z, O_RFB, O_ZFB, O_U2, O_U1, O_RHO1_S, O_RHO1_M, O_RHO1_V, O_RHO2, O_PHI_A,
+ N_OUT) = offsets(OUT_FIELDS)
 
 
 @numba.njit(cache=True, inline="always")
@@ -60,299 +66,11 @@ def _rho1(kind, p0, p1, p2, x):
     return val, s * (p0 + 2.0 * p1 * x) / val
 
 
-#: Newton steps allowed to polish the closed-form r⁺ (one is enough over tests/test_closed_form_solves.py's
-#: ranges); a step below _NEWTON_DONE relative ends a polish or a Newton iteration: by quadratic
-#: convergence the error left is then at rounding level
-_POLISH_STEPS = 3
-_NEWTON_DONE = 1e-8
-_Z_ITERATIONS = 100
-#: κ, ν, β inside which the closed form is used (and tested, with every power in range)
-_BOX_LO, _BOX_HI = 1e-30, 1e30
-
-
-@numba.njit(cache=True)
-def _solve_r_plus_bisect(bn, c0, N, rho_m, eps, sigma):
-    """The reference: bisection on [0, bn/c0] (the solver before the closed form)."""
-    sq = math.sqrt(sigma)
-    lo, hi = 0.0, bn / c0
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if mid * (c0 + N / (rho_m * (math.sqrt(mid * mid + sigma) - sq) + eps)) < bn:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-15 * hi:
-            break
-    return lo
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _cubic_largest_root(A, B, C):
-    """The largest real root of y³ + A y² + B y + C: Cardano or Viète, then two Newton steps.
-
-    Solved for y/S, S = max(|A|, √|B|, ∛|C|), so that no power of the coefficients overflows.
-    """
-    S = max(abs(A), math.sqrt(abs(B)), np.cbrt(abs(C)))
-    if S == 0.0:
-        return 0.0
-    A = A / S
-    B = B / S / S
-    C = C / S / S / S
-    a3 = A / 3.0
-    p3 = (B - A * a3) / 3.0
-    h = 0.5 * (C - a3 * B + 2.0 * a3 * a3 * a3)
-    disc = h * h + p3 * p3 * p3
-    if disc >= 0.0:  # one real root, t − a3 (Cardano), and −t/2 − a3 ± i(√3/2)(c − d)
-        c = np.cbrt(-h - math.sqrt(disc)) if h >= 0.0 else np.cbrt(-h + math.sqrt(disc))
-        d = -p3 / c if c != 0.0 else 0.0
-        t = c + d
-        re = -0.5 * t - a3
-        im = 0.8660254037844386 * (c - d)
-        others = re * re + im * im
-    else:  # three real roots (Viète); t is the largest
-        sp = math.sqrt(-p3)
-        th = math.acos(min(1.0, max(-1.0, h / (p3 * sp)))) / 3.0 if p3 * sp != 0.0 else 0.0
-        t = 2.0 * sp * math.cos(th)
-        y1 = 2.0 * sp * math.cos(th - 2.0943951023931957) - a3  # the other two, at ∓2π/3
-        others = y1 * (2.0 * sp * math.cos(th + 2.0943951023931957) - a3)
-    y = t - a3
-    if abs(t) + abs(a3) > 1e3 * abs(y) and others != 0.0:  # t − a3 cancels: from the product of the roots, −C
-        y = -C / others
-    for _ in range(2):
-        dP = (3.0 * y + 2.0 * A) * y + B
-        if dP != 0.0:
-            y -= (((y + A) * y + B) * y + C) / dP
-    return y * S
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _r_plus_closed_form(bn, c0, N, rho_m, eps, sigma):
-    """The largest s ≥ 0 with s (c0 + N/(ρ_m m(s) + ε)) = bn, m(s) = √(s² + σ) − √σ: Ferrari.
-
-    With q = √σ, κ = ρ_m q/ε, ν = N/(c0 ε), β = bn/(c0 q), B = 1 + ν and x = m/q, the equation
-    is √(x(x+2)) (κx + B) = β (κx + 1), and its roots x ≥ 0 are those of the quartic
-    x(x+2)(κx+B)² − β²(κx+1)². With y the largest real root of the resolvent
-    y³ − 2β(1−κ) y² + (κ²β² + 2κB − B²) y + 2κ²βν and u = κβν/y, the quartic is
-    [κx² + (κ+B−p)x + (B+u−r)] [κx² + (κ+B+p)x + (B+u+r)], r = √((B+u)² + β²),
-    p = (κ(B+β²) + u(B+κ))/r. The first factor's constant is < 0: it holds exactly one positive
-    root; the second holds the other two positive roots when there are three. Each difference
-    that can cancel is formed another way (README, "The discrete-time law").
-    """
-    if bn == 0.0:
-        return 0.0
-    q = math.sqrt(sigma)
-    k = rho_m * q / eps
-    nu = N / (c0 * eps)
-    be = bn / (c0 * q)
-    if not (_BOX_LO <= k <= _BOX_HI and _BOX_LO <= nu <= _BOX_HI and _BOX_LO <= be <= _BOX_HI):
-        # outside the box the formulas are not used; the gain N/ε (exact as κ, ν or β → 0) starts the
-        # Newton polish, and the bisection takes over if that does not converge
-        return bn / (c0 + N / eps)
-    B = 1.0 + nu
-    A = -2.0 * be * (1.0 - k)
-    kb2 = k * k * be * be
-    y = _cubic_largest_root(A, kb2 + 2.0 * k * B - B * B, 2.0 * k * k * be * nu)
-    if not (y != 0.0):
-        return bn / (c0 + N / eps)  # not reached over the tested ranges; Newton and the fallback follow
-    u = k * be * nu / y
-    # B + u directly, or from the resolvent: B + u = (B² − κ²β² − y(y + A))/(2κ), whichever cancels less;
-    # if both cancel (by more than 1e3), two Newton steps on the cubic that v = B + u solves:
-    # 2κv³ + (κ²β² − 4κB − B²)v² + 2(B³ + κB² − κ²β² − κβ²ν)v + κ²β² + 2κβ²νB − B⁴
-    Bu = B + u
-    big = B + abs(u)
-    t1 = B * B - kb2
-    t2 = y * (y + A)
-    if big * abs(t1 - t2) > (B * B + kb2 + abs(t2)) * abs(Bu):
-        Bu = (t1 - t2) / (2.0 * k)
-        big = (B * B + kb2 + abs(t2)) / (2.0 * k)
-    if big > 1e3 * abs(Bu):
-        kbn = k * be * be * nu
-        c2 = kb2 - 4.0 * k * B - B * B
-        c1 = 2.0 * (B * B * B + k * B * B - kb2 - kbn)
-        c0v = kb2 + 2.0 * kbn * B - B * B * B * B
-        for _ in range(2):
-            dP = (6.0 * k * Bu + 2.0 * c2) * Bu + c1
-            if dP != 0.0:
-                Bu -= (((2.0 * k * Bu + c2) * Bu + c1) * Bu + c0v) / dP
-    r = math.sqrt(Bu * Bu + be * be)
-    # p r = κ(B + β²) + u(B + κ) = κβ² − B² + (B + u)(B + κ), whichever cancels less
-    pr = k * (B + be * be) + u * (B + k)
-    pr2 = k * be * be - B * B + Bu * (B + k)
-    if (k * (B + be * be) + abs(u) * (B + k)) * abs(pr2) > (k * be * be + B * B + abs(Bu) * (B + k)) * abs(pr):
-        pr = pr2
-    p = pr / r
-    # the factors' constants: their product is −β²
-    if Bu >= 0.0:
-        Cp = Bu + r
-        Cm = -be * be / Cp
-    else:
-        Cm = Bu - r
-        Cp = -be * be / Cm
-    # the factors' x-coefficients κ + B ∓ p; the one that can cancel, directly or from their product
-    # (κ + B)² − p² = B² + 2κB − κ²β² − 2κu, whichever cancels less
-    prod = B * B + 2.0 * k * B - kb2 - 2.0 * k * u
-    prod_big = B * B + 2.0 * k * B + kb2 + 2.0 * k * abs(u)
-    Lm = k + B - p
-    Lp = k + B + p
-    if p <= 0.0:
-        if (k + B - p) * abs(prod) > prod_big * abs(Lp):
-            Lp = prod / Lm
-    elif (k + B + p) * abs(prod) > prod_big * abs(Lm):
-        Lm = prod / Lp
-    sd = math.sqrt(Lm * Lm - 4.0 * k * Cm)
-    x = -2.0 * Cm / (Lm + sd) if Lm >= 0.0 else (sd - Lm) / (2.0 * k)
-    # three positive roots need the quartic's x² coefficient < 0 < its x coefficient (Descartes); then the
-    # second factor holds two of them when Lp < 0: keep the largest
-    if Lp < 0.0 and kb2 > B * B + 4.0 * k * B and k * be * be < B * B:
-        d2 = Lp * Lp - 4.0 * k * Cp
-        if d2 >= 0.0:
-            x = max(x, (math.sqrt(d2) - Lp) / (2.0 * k))
-    return q * math.sqrt(x * (x + 2.0))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _r_plus_newton(bn, c0, N, rho_m, eps, sigma, s):
-    """Polish s by Newton steps on s (c0 + N/(ρ_m m(s) + ε)) = bn; returns (s, steps taken), −1 if not converged."""
-    q = math.sqrt(sigma)
-    hi = bn / c0
-    for i in range(_POLISH_STEPS):
-        w = math.sqrt(s * s + sigma)
-        Dn = rho_m * (s * s / (w + q)) + eps
-        g = N / Dn
-        dF = c0 + g - g * rho_m * s * s / (w * Dn)
-        if not (dF > 0.0):
-            return s, -1
-        s_new = min(hi, max(0.0, s - (s * (c0 + g) - bn) / dF))
-        if abs(s_new - s) <= _NEWTON_DONE * s_new:
-            return s_new, i + 1
-        s = s_new
-    return s, -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _solve_r_plus(bn, c0, N, rho_m, eps, sigma):
-    """s = ‖r⁺‖: the closed form polished by Newton; the bisection only if the polish did not converge."""
-    s, steps = _r_plus_newton(bn, c0, N, rho_m, eps, sigma, _r_plus_closed_form(bn, c0, N, rho_m, eps, sigma))
-    if steps < 0 or not (s >= 0.0):  # never over the tested ranges
-        return _solve_r_plus_bisect(bn, c0, N, rho_m, eps, sigma)
-    return s
-
-
-@numba.njit(cache=True)
-def _z_excess(s, b, D, rho, eps, sigma):
-    g = rho * rho / (rho * (math.sqrt(s * s + sigma) - math.sqrt(sigma)) + eps)
-    acc = 0.0
-    for i in range(3):
-        x = b[i] / (D[i] + g)
-        acc += x * x
-    return math.sqrt(acc) - s
-
-
-@numba.njit(cache=True)
-def _solve_z_plus_bisect(b, D, rho, eps, sigma, out):
-    """The reference: bisection on [0, ‖b/D‖] (the solver before Newton)."""
-    acc = 0.0
-    for i in range(3):
-        acc += (b[i] / D[i]) ** 2
-    lo, hi = 0.0, math.sqrt(acc)
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if _z_excess(mid, b, D, rho, eps, sigma) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo <= 1e-15 * hi:
-            break
-    g = rho * rho / (rho * (math.sqrt(hi * hi + sigma) - math.sqrt(sigma)) + eps)
-    for i in range(3):
-        out[i] = b[i] / (D[i] + g)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _z_plus_norm(b, D, rho, eps, sigma):
-    """s = ‖z⁺‖ with s = ‖b/(D + γ2(s))‖ and the Newton iterations it took (an octic: no closed form).
-
-    Start: the closed form of r⁺ with c0 = ‖b‖/‖b/D‖ (exact when the D_i are equal, and as γ2 → 0);
-    then Newton on E(s) = s − ‖b/(D + γ2(s))‖, kept inside a bracket [lo, hi] with E(lo) < 0 < E(hi)
-    (initially [0, ‖b/D‖]) by a bisection step whenever Newton would leave it.
-    """
-    bb = 0.0
-    hh = 0.0
-    for i in range(3):
-        bb += b[i] * b[i]
-        hh += (b[i] / D[i]) ** 2
-    H = math.sqrt(hh)
-    if bb == 0.0 or rho == 0.0 or H == 0.0:
-        return H, 0
-    nb = math.sqrt(bb)
-    q = math.sqrt(sigma)
-    rho2 = rho * rho
-    s = min(H, _r_plus_closed_form(nb, nb / H, rho2, rho, eps, sigma))
-    if not (s >= 0.0):
-        s = 0.5 * H
-    lo, hi = 0.0, H
-    for it in range(1, _Z_ITERATIONS + 1):
-        w = math.sqrt(s * s + sigma)
-        Dn = rho * (s * s / (w + q)) + eps
-        g = rho2 / Dn
-        a2 = 0.0
-        a3 = 0.0
-        for i in range(3):
-            x = b[i] / (D[i] + g)
-            a2 += x * x
-            a3 += x * x / (D[i] + g)
-        ps = math.sqrt(a2)
-        E = s - ps
-        if E == 0.0 or not (ps > 0.0):
-            return s, it
-        if E < 0.0:
-            lo = s
-        else:
-            hi = s
-        dE = 1.0 - g * (rho / Dn) * (s / w) * a3 / ps  # 1 − dψ/ds, dγ2/dm = −γ2²/ρ, dm/ds = s/w
-        s_new = s - E / dE if dE > 0.0 else lo - 1.0
-        if s_new > lo and s_new < hi:
-            if abs(s_new - s) <= _NEWTON_DONE * s_new:
-                return s_new, it
-            s = s_new
-        else:
-            s = 0.5 * (lo + hi)
-            if hi - lo <= 4e-16 * hi:
-                return s, it
-    return s, _Z_ITERATIONS
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _solve_z_plus(b, D, rho, eps, sigma, out):
-    """z⁺ with (D + γ2(‖z⁺‖_m)) z⁺ = b: z⁺ = b/(D + γ2(s)), s from :func:`_z_plus_norm` (the largest root)."""
-    s, _ = _z_plus_norm(b, D, rho, eps, sigma)
-    g = rho * rho / (rho * (s * s / (math.sqrt(s * s + sigma) + math.sqrt(sigma))) + eps)
-    if not (s >= 0.0 and g >= 0.0 and g < math.inf):  # an overflow; never over the tested ranges
-        _solve_z_plus_bisect(b, D, rho, eps, sigma, out)
-        return
-    for i in range(3):
-        out[i] = b[i] / (D[i] + g)
-
-
 # -- the kernel: no temporaries -----------------------------------------------------------------
 # Every vector of the law is a 3-tuple of floats (registers once compiled), never an array: no
 # allocation, no BLAS call. Each component is formed by the operations of the array expression it
 # replaces, in the same order (the products Rᵀx, Lv̇ and Y2θ̂2 are summed left to right), and the
 # scalar helpers below carry those expressions' text.
-
-
-@numba.njit(cache=True, inline="always")
-def _cross(a, b):
-    """a × b for 3-tuples (or 3-arrays), as a 3-tuple."""
-    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-
-
-@numba.njit(cache=True, inline="always")
-def _rot_t(Rt, x0, x1, x2):
-    """Rᵀ x for Rᵀ a row-major 9-tuple: each row summed left to right."""
-    return (Rt[0] * x0 + Rt[1] * x1 + Rt[2] * x2,
-            Rt[3] * x0 + Rt[4] * x1 + Rt[5] * x2,
-            Rt[6] * x0 + Rt[7] * x1 + Rt[8] * x2)
 
 
 @numba.njit(cache=True, inline="always")
@@ -416,6 +134,84 @@ def _row_dot(Y, i, th):
     return acc
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _dX_affine(M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K, r_fb, fb_s, sq,
+               beta, dt, c_dt):
+    """Ẋ = x0 + L v̇ of (27): x0 (:func:`_dX` at v̇ = 0) and the columns of L (from v̇ = e_j, less x0),
+    returned as x0, L00, L10, L20, L01, L11, L21, L02, L12, L22."""
+    x0 = _dX((0.0, 0.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c0 = _dX((1.0, 0.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c1 = _dX((0.0, 1.0, 0.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    c2 = _dX((0.0, 0.0, 1.0), M, Mi, alpha, v, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
+             K, r_fb, fb_s, sq, beta, dt, c_dt)
+    return (x0, c0[0] - x0[0], c0[1] - x0[1], c0[2] - x0[2], c1[0] - x0[0], c1[1] - x0[1], c1[2] - x0[2],
+            c2[0] - x0[0], c2[1] - x0[1], c2[2] - x0[2])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _fill_Y2(Y2, w, phi_a, phi_b, d1):
+    """Y2 of (28) (3, 23) at ω, with φa, φb of (27) in its ū̇1 columns."""
+    w1, w2, w3 = w[0], w[1], w[2]
+    for i in range(3):
+        for j in range(N_THETA2):
+            Y2[i, j] = 0.0
+    Y2[1, 0] = -w3 * w1
+    Y2[2, 0] = w1 * w2
+    Y2[0, 1] = w2 * w3
+    Y2[2, 1] = -w1 * w2
+    Y2[0, 2] = -w2 * w3
+    Y2[1, 2] = w3 * w1
+    for i in range(3):
+        Y2[i, 3 + 2 * i] = -w[i]
+        Y2[i, 4 + 2 * i] = -abs(w[i]) * w[i]
+    Y2[1, 9] = phi_a[2] / d1
+    Y2[2, 16] = -phi_a[1] / d1
+    for j in range(6):
+        Y2[1, 10 + j] = phi_b[2, j] / d1
+        Y2[2, 17 + j] = -phi_b[1, j] / d1
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rho2(cfg, Y2, delta2):
+    """ρ2 of (29): √C ‖Y2 𝟙‖ (the published family, kind 0) or Σ_j δ2_j ‖Y2 e_j‖ (the box, kind 1)."""
+    if int(cfg[C_RHO2_KIND]) == 0:
+        acc = 0.0
+        for i in range(3):
+            row = 0.0
+            for j in range(N_THETA2):
+                row += Y2[i, j]
+            acc += row * row
+        return math.sqrt(cfg[C_RHO2_C]) * math.sqrt(acc)
+    rho2 = 0.0
+    for j in range(N_THETA2):
+        if delta2[j] != 0.0:
+            rho2 += delta2[j] * math.sqrt(Y2[0, j] ** 2 + Y2[1, j] ** 2 + Y2[2, j] ** 2)
+    return rho2
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _write_out(out, ep, ev, r, ubar1, z, r_fb, z_fb, u2, phi_a, u1, rho1_s, rho1_m, rho1_v, rho2):
+    """The law's signals into ``out`` (layout OUT_FIELDS)."""
+    for i in range(3):
+        out[O_EP + i] = ep[i]
+        out[O_EV + i] = ev[i]
+        out[O_R + i] = r[i]
+        out[O_UBAR1 + i] = ubar1[i]
+        out[O_Z + i] = z[i]
+        out[O_RFB + i] = r_fb[i]
+        out[O_ZFB + i] = z_fb[i]
+        out[O_U2 + i] = u2[i]
+        out[O_PHI_A + i] = phi_a[i]
+    out[O_U1] = u1
+    out[O_RHO1_S] = rho1_s
+    out[O_RHO1_M] = rho1_m
+    out[O_RHO1_V] = rho1_v
+    out[O_RHO2] = rho2
+
+
 @numba.njit(cache=True, error_model="numpy")
 def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y2):
     """Eqs. (7)-(31) at one state; writes ``out``, Y1 (3, 6), φb (3, 6), Y2 (3, 23).
@@ -432,15 +228,11 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     sq = math.sqrt(sigma)
     vv = (v[0], v[1], v[2])
     ww = (w[0], w[1], w[2])
-    # R(q) of (2), sign corrected; Rt = Rᵀ, row-major
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    Rt = (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2.0 * (q1 * q2 + q0 * q3), 2.0 * (q1 * q3 - q0 * q2),
-          2.0 * (q1 * q2 - q0 * q3), q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2.0 * (q2 * q3 + q0 * q1),
-          2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
-    ep = _rot_t(Rt, p[0] - sample[0, 0], p[1] - sample[0, 1], p[2] - sample[0, 2])  # (7)
-    a1 = _rot_t(Rt, sample[1, 0], sample[1, 1], sample[1, 2])
-    a2 = _rot_t(Rt, sample[2, 0], sample[2, 1], sample[2, 2])
-    a3 = _rot_t(Rt, sample[3, 0], sample[3, 1], sample[3, 2])
+    R = rotation_entries(q[0], q[1], q[2], q[3])  # R(q) of (2)
+    ep = rotate_t(R, p[0] - sample[0, 0], p[1] - sample[0, 1], p[2] - sample[0, 2])  # (7)
+    a1 = rotate_t(R, sample[1, 0], sample[1, 1], sample[1, 2])
+    a2 = rotate_t(R, sample[2, 0], sample[2, 1], sample[2, 2])
+    a3 = rotate_t(R, sample[3, 0], sample[3, 1], sample[3, 2])
     ev = (M[0] * vv[0] - a1[0], M[1] * vv[1] - a1[1], M[2] * vv[2] - a1[2])  # (9)
     r = (ev[0] + alpha * ep[0] + d1, ev[1] + alpha * ep[1], ev[2] + alpha * ep[2])  # (11)
     for i in range(3):
@@ -481,32 +273,24 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     u1 = ubar1[0] + ww[0]  # (18)
     z = (ww[0], ww[1] - ubar1[1], ww[2] - ubar1[2])  # (20)
 
-    c = _cross(ww, ep)
+    c = cross(ww, ep)
     dep = (-c[0] + vv[0] - a1[0], -c[1] + vv[1] - a1[1], -c[2] + vv[2] - a1[2])
-    c = _cross(ww, a1)
+    c = cross(ww, a1)
     da1 = (-c[0] + a2[0], -c[1] + a2[1], -c[2] + a2[2])
-    c = _cross(ww, a2)
+    c = cross(ww, a2)
     da2 = (-c[0] + a3[0], -c[1] + a3[1], -c[2] + a3[2])
     slope_h = (th1[0] + 2.0 * th1[1] * abs(vv[0]), th1[2] + 2.0 * th1[3] * abs(vv[1]),
                th1[4] + 2.0 * th1[5] * abs(vv[2]))
     fb_s = math.sqrt(r_fb[0] ** 2 + r_fb[1] ** 2 + r_fb[2] ** 2 + sigma)
     beta = N * rho1_m / (Dn * Dn)
     c_dt = 0.0 if dt == 0.0 else 1.0 / (1.0 / dt + K)
-    # Ẋ = x0 + L v̇: x0 at v̇ = 0, the columns of L from v̇ = e_j
-    x0 = _dX((0.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-             K, r_fb, fb_s, sq, beta, dt, c_dt)
-    col = _dX((1.0, 0.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L00, L10, L20 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
-    col = _dX((0.0, 1.0, 0.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L01, L11, L21 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
-    col = _dX((0.0, 0.0, 1.0), M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn,
-              K, r_fb, fb_s, sq, beta, dt, c_dt)
-    L02, L12, L22 = col[0] - x0[0], col[1] - x0[1], col[2] - x0[2]
+    # Ẋ = x0 + L v̇ (27)
+    x0, L00, L10, L20, L01, L11, L21, L02, L12, L22 = _dX_affine(
+        M, Mi, alpha, vv, nvs, dep, da1, da2, slope_h, rho1_s, drho1_s, drho1_m, N, Dn, K, r_fb, fb_s, sq, beta, dt,
+        c_dt)
     # v̇ = a0 − M⁻¹Y1θ1, a0 = M⁻¹(−S(ω)Mv + B1u1), from (5)
     Mv = (M[0] * vv[0], M[1] * vv[1], M[2] * vv[2])
-    c = _cross(ww, Mv)
+    c = cross(ww, Mv)
     a0 = (-c[0] * Mi[0] + u1 * Mi[0], -c[1] * Mi[1], -c[2] * Mi[2])
     phi_a = (x0[0] + (L00 * a0[0] + L01 * a0[1] + L02 * a0[2]),
              x0[1] + (L10 * a0[0] + L11 * a0[1] + L12 * a0[2]),
@@ -514,38 +298,8 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     _phi_b_columns(phi_b, 0, L00, L10, L20, Mi[0], vv[0])
     _phi_b_columns(phi_b, 1, L01, L11, L21, Mi[1], vv[1])
     _phi_b_columns(phi_b, 2, L02, L12, L22, Mi[2], vv[2])
-    # Y2 of (28)
-    w1, w2, w3 = ww
-    for i in range(3):
-        for j in range(N_THETA2):
-            Y2[i, j] = 0.0
-    Y2[1, 0] = -w3 * w1
-    Y2[2, 0] = w1 * w2
-    Y2[0, 1] = w2 * w3
-    Y2[2, 1] = -w1 * w2
-    Y2[0, 2] = -w2 * w3
-    Y2[1, 2] = w3 * w1
-    for i in range(3):
-        Y2[i, 3 + 2 * i] = -w[i]
-        Y2[i, 4 + 2 * i] = -abs(w[i]) * w[i]
-    Y2[1, 9] = phi_a[2] / d1
-    Y2[2, 16] = -phi_a[1] / d1
-    for j in range(6):
-        Y2[1, 10 + j] = phi_b[2, j] / d1
-        Y2[2, 17 + j] = -phi_b[1, j] / d1
-    if int(cfg[C_RHO2_KIND]) == 0:
-        acc = 0.0
-        for i in range(3):
-            row = 0.0
-            for j in range(N_THETA2):
-                row += Y2[i, j]
-            acc += row * row
-        rho2 = math.sqrt(cfg[C_RHO2_C]) * math.sqrt(acc)
-    else:
-        rho2 = 0.0
-        for j in range(N_THETA2):
-            if delta2[j] != 0.0:
-                rho2 += delta2[j] * math.sqrt(Y2[0, j] ** 2 + Y2[1, j] ** 2 + Y2[2, j] ** 2)
+    _fill_Y2(Y2, w, phi_a, phi_b, d1)  # (28)
+    rho2 = _rho2(cfg, Y2, delta2)  # (29)
     bmu_t_r = (r[0], -d1 * r[2], d1 * r[1])  # B_μᵀ r
     if dt == 0.0:
         z_fb = z
@@ -564,25 +318,11 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     nzm = math.sqrt(z_fb[0] ** 2 + z_fb[1] ** 2 + z_fb[2] ** 2 + sigma) - sq
     gz = rho2 * rho2
     dz = rho2 * nzm + eps2
-    c = _cross(vv, Mv)
+    c = cross(vv, Mv)
     u2 = (c[0] - _row_dot(Y2, 0, th2h) - kz * z_fb[0] - bmu_t_r[0] - gz * z_fb[0] / dz,  # (31)
           c[1] - _row_dot(Y2, 1, th2h) - kz * z_fb[1] - bmu_t_r[1] - gz * z_fb[1] / dz,
           c[2] - _row_dot(Y2, 2, th2h) - kz * z_fb[2] - bmu_t_r[2] - gz * z_fb[2] / dz)
-    for i in range(3):
-        out[O_EP + i] = ep[i]
-        out[O_EV + i] = ev[i]
-        out[O_R + i] = r[i]
-        out[O_UBAR1 + i] = ubar1[i]
-        out[O_Z + i] = z[i]
-        out[O_RFB + i] = r_fb[i]
-        out[O_ZFB + i] = z_fb[i]
-        out[O_U2 + i] = u2[i]
-        out[O_PHI_A + i] = phi_a[i]
-    out[O_U1] = u1
-    out[O_RHO1_S] = rho1_s
-    out[O_RHO1_M] = rho1_m
-    out[O_RHO1_V] = rho1_v
-    out[O_RHO2] = rho2
+    _write_out(out, ep, ev, r, ubar1, z, r_fb, z_fb, u2, phi_a, u1, rho1_s, rho1_m, rho1_v, rho2)
 
 
 class FastController(Controller):
@@ -670,38 +410,18 @@ def vector_field_kernel(x, u1, u2, M, J, h, g, out):
     q0, q1, q2, q3 = x[3], x[4], x[5], x[6]
     v0, v1, v2 = x[7], x[8], x[9]
     w0, w1, w2 = x[10], x[11], x[12]
-    # ṗ = R v (4)
-    a, b, c, d = q0 * q0, q1 * q1, q2 * q2, q3 * q3
-    out[0] = (a + b - c - d) * v0 + 2.0 * (q1 * q2 - q0 * q3) * v1 + 2.0 * (q1 * q3 + q0 * q2) * v2
-    out[1] = 2.0 * (q1 * q2 + q0 * q3) * v0 + (a - b + c - d) * v1 + 2.0 * (q2 * q3 - q0 * q1) * v2
-    out[2] = 2.0 * (q1 * q3 - q0 * q2) * v0 + 2.0 * (q2 * q3 + q0 * q1) * v1 + (a - b - c + d) * v2
-    # q̇ (1)
-    out[3] = -0.5 * (q1 * w0 + q2 * w1 + q3 * w2)
-    out[4] = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
-    out[5] = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
-    out[6] = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
-    # (5)
-    m0, m1, m2 = M[0] * v0, M[1] * v1, M[2] * v2
-    j0, j1, j2 = J[0] * w0, J[1] * w1, J[2] * w2
-    out[7] = (-(w1 * m2 - w2 * m1) - (h[0] + h[1] * abs(v0)) * v0 + u1) / M[0]
-    out[8] = (-(w2 * m0 - w0 * m2) - (h[2] + h[3] * abs(v1)) * v1) / M[1]
-    out[9] = (-(w0 * m1 - w1 * m0) - (h[4] + h[5] * abs(v2)) * v2) / M[2]
-    out[10] = (-(v1 * m2 - v2 * m1) - (w1 * j2 - w2 * j1) - (g[0] + g[1] * abs(w0)) * w0 + u2[0]) / J[0]
-    out[11] = (-(v2 * m0 - v0 * m2) - (w2 * j0 - w0 * j2) - (g[2] + g[3] * abs(w1)) * w1 + u2[1]) / J[1]
-    out[12] = (-(v0 * m1 - v1 * m0) - (w0 * j1 - w1 * j0) - (g[4] + g[5] * abs(w2)) * w2 + u2[2]) / J[2]
+    R = rotation_entries(q0, q1, q2, q3)
+    out[0], out[1], out[2] = rotate(R, v0, v1, v2)  # ṗ = R v (4)
+    out[3], out[4], out[5], out[6] = quat_rate(q0, q1, q2, q3, w0, w1, w2)  # (1)
+    out[7], out[8], out[9], out[10], out[11], out[12] = model5_accelerations(
+        M, J, h, g, R, v0, v1, v2, w0, w1, w2, u1, u2[0], u2[1], u2[2])  # (5)
 
 
 # -- the law for the native closed loop (:mod:`.native_abi`) -----------------------------------
 # buffer: cfg | θ̂1 (6) | θ̂2 (23) | δ2 (23) | out | Y1 (3×6) | φb (3×6) | Y2 (3×23)
-B_CFG = 0
-B_TH1 = B_CFG + N_CFG
-B_TH2 = B_TH1 + 6
-B_DELTA2 = B_TH2 + N_THETA2
-B_OUT = B_DELTA2 + N_THETA2
-B_Y1 = B_OUT + N_OUT
-B_PHIB = B_Y1 + 18
-B_Y2 = B_PHIB + 18
-N_BUF = B_Y2 + 3 * N_THETA2
+BUF_FIELDS = (("CFG", N_CFG), ("TH1", 6), ("TH2", N_THETA2), ("DELTA2", N_THETA2), ("OUT", N_OUT), ("Y1", 18),
+              ("PHIB", 18), ("Y2", 3 * N_THETA2))
+B_CFG, B_TH1, B_TH2, B_DELTA2, B_OUT, B_Y1, B_PHIB, B_Y2, N_BUF = offsets(BUF_FIELDS)
 
 
 @numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)

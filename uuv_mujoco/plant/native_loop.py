@@ -43,6 +43,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
+from ..paper.layout import offsets
 from ..paper.trajectory import sample_kernel
 from . import mujoco_log
 from .frames import exploded, paper_state_into
@@ -55,19 +56,19 @@ __all__ = ["loop_chunk", "plant_handles", "mj_step_address", "DONE", "EXPLODED",
 
 DONE, EXPLODED, NONFINITE_INPUT, STEP_FAULT, CALLBACK_REPLACED = 0, 1, 2, 3, 4
 # peaks: max |u1|, min u1, max |u2_i|, updates counted, saturation counts (4)
-P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT = 0, 1, 2, 3, 4
-N_PEAKS = 8
+PEAK_FIELDS = (("U1_MAX", 1), ("U1_MIN", 1), ("U2_MAX", 1), ("N", 1), ("SAT", 4))
+P_U1_MAX, P_U1_MIN, P_U2_MAX, P_N, P_SAT, N_PEAKS = offsets(PEAK_FIELDS)
 # the loop's spec (uuv_mujoco.loop.LoopSpec.packed): integers: n, MuJoCo steps per update, log
 # stride, the trajectory kernel's kind, limits on (1) or off (0) ...
-S_N, S_EVERY, S_LOG_EVERY, S_TRAJ_KIND, S_LIMITED = 0, 1, 2, 3, 4
-N_SPEC_I = 5
+SPEC_I_FIELDS = (("N", 1), ("EVERY", 1), ("LOG_EVERY", 1), ("TRAJ_KIND", 1), ("LIMITED", 1))
+S_N, S_EVERY, S_LOG_EVERY, S_TRAJ_KIND, S_LIMITED, N_SPEC_I = offsets(SPEC_I_FIELDS)
 # ... and floats: Δ (s), the duration (s), lo (4), hi (4) of (u1 N, u2 N m), σ of the noise (9: p, v, ω per axis)
-F_PERIOD, F_DURATION, F_LO, F_HI, F_NOISE = 0, 1, 2, 6, 10
-N_SPEC_F = 19
+SPEC_F_FIELDS = (("PERIOD", 1), ("DURATION", 1), ("LO", 4), ("HI", 4), ("NOISE", 9))
+F_PERIOD, F_DURATION, F_LO, F_HI, F_NOISE, N_SPEC_F = offsets(SPEC_F_FIELDS)
 # addresses (plant_handles): mj_step, mjModel*, mjData*, the law's C function, MuJoCo's
 # mjcb_passive global (0: not readable from the loop) and the callback that must be in it
-A_STEP, A_MODEL, A_DATA, A_LAW, A_CB_WORD, A_CB_OURS = 0, 1, 2, 3, 4, 5
-N_ADDR = 6
+ADDR_FIELDS = (("STEP", 1), ("MODEL", 1), ("DATA", 1), ("LAW", 1), ("CB_WORD", 1), ("CB_OURS", 1))
+A_STEP, A_MODEL, A_DATA, A_LAW, A_CB_WORD, A_CB_OURS, N_ADDR = offsets(ADDR_FIELDS)
 
 
 @intrinsic
