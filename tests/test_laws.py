@@ -1,9 +1,9 @@
 """The other laws of ``uuv_mujoco.laws``: the nominal law (the paper's with ρ1 = ρ2 = 0) and the
 geometric law after Lee, Leok & McClamroch, each against its own mathematics and on ``default``.
 
-Two tests here assert the contract ``is_paper_law(obj)`` is False when ``obj.theorem1 is False``
-(``test_nominal_is_not_reported_as_the_paper_law``): they fail until ``uuv_mujoco/control.py``
-honours the attribute (see :mod:`uuv_mujoco.laws.nominal`).
+Two tests here assert that a law says it carries no theorem (``obj.theorem1()`` is None) and is
+then not reported as the paper's (``is_paper_law(obj)`` is False,
+``test_nominal_is_not_reported_as_the_paper_law``; see :mod:`uuv_mujoco.laws.registry`).
 """
 
 import dataclasses
@@ -75,7 +75,7 @@ def test_nominal_keeps_the_paper_laws_gains_estimates_form_and_J_predict(form):
     assert nom.gains == robust.gains and nom.dt == robust.dt and nom.trajectory is robust.trajectory
     for name in ("M", "theta1_hat", "theta2_hat", "J_predict"):
         np.testing.assert_array_equal(getattr(nom, name), getattr(robust, name))
-    assert nom.theorem1 is False
+    assert nom.theorem1() is None
     assert "nominal" in nom.name and ("continuous" in nom.name) == (form == "continuous")
 
 
@@ -155,8 +155,8 @@ def test_nominal_on_default_completes_and_its_robust_terms_are_zero_along_the_ru
 
 
 def test_nominal_is_not_reported_as_the_paper_law():
-    """NEEDS the one-line change of ``uuv_mujoco/control.py`` (``is_paper_law`` honouring
-    ``theorem1 = False``): fails until then. Theorem 1 needs the robust terms under (14), (29)."""
+    """The nominal law says it carries no theorem (``theorem1()`` is None): Theorem 1 needs the
+    robust terms under (14), (29)."""
     nom = make_nominal(VEH, SC)
     assert is_paper_law(nom) is False
     assert "nominal" in controller_name(nom)

@@ -16,7 +16,9 @@ name                            what it is
 ``load_scenario``, ``Scenario``  scenario files (:mod:`uuv_mujoco.scenario`)
 ``run``, ``RunResult``           a closed loop on either plant (:mod:`uuv_mujoco.closed_loop`)
 ``ControllerProtocol``           what a controller is (:mod:`uuv_mujoco.control`)
-``PaperController``              the paper's law (7)-(31), compiled (:mod:`uuv_mujoco.paper.fast`)
+``PaperLaw``                     the paper's law (7)-(31), compiled (:mod:`uuv_mujoco.paper.fast`);
+                                 ``PaperController`` is its former name, kept as an alias
+``LAWS``                         the registry of laws a scenario or study names (:mod:`uuv_mujoco.laws.registry`)
 ``Gains``                        its gains (Section III)
 ``load_vehicle``, ``VehicleParams``  a vehicle's M, J, h, g from its model file
 ``MujocoPlant``, ``AnalyticModel``   the MuJoCo plant and eqs. (1)-(5) in scipy
@@ -47,7 +49,9 @@ _API = {
     "run": ("closed_loop", "run"),
     "RunResult": ("closed_loop", "RunResult"),
     "ControllerProtocol": ("control", "ControllerProtocol"),
-    "PaperController": ("paper.fast", "FastController"),
+    "PaperLaw": ("paper.fast", "PaperLaw"),
+    "PaperController": ("paper.fast", "FastController"),  # deprecated alias of PaperLaw
+    "LAWS": ("laws.registry", "LAWS"),
     "Gains": ("paper.controller", "Gains"),
     "load_vehicle": ("plant.model_file", "load_vehicle"),
     "builtin_vehicles": ("plant.model_file", "builtin_vehicles"),

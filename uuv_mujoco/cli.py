@@ -216,17 +216,17 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
     if args.json:
         print(dumps(s))
         return 0 if res.completed and not recording_failed else 1
-    law = f"{s['law']} law" if res.paper_law else f"controller {s['controller']}"
+    law = f"{s['law']} law" if res.theorem is not None else f"controller {s['controller']}"
     where = (
         f"MuJoCo plant, {s['integrator']} at {s['timestep_s'] * 1e3:g} ms, {law} every "
         f"{s['control_period_s'] * 1e3:g} ms"
         if s["plant"] == "mujoco"
-        else f"analytic model, {'continuous law' if res.paper_law else law} inside scipy {s['integrator']}"
+        else f"analytic model, {'continuous law' if res.theorem is not None else law} inside scipy {s['integrator']}"
     )
     print(f"{sc.name} ({s['vehicle']}) on the {where}: {sc.duration:g} s")
     if not res.completed:
         print(f"  the closed loop cannot be integrated: {s['message']}")
-        if res.paper_law:
+        if res.theorem is not None:
             print(f"  evidence: at t = 0 the continuous law (7)-(31) asks for u1 = {_fmt(s['start_u1_N'], ' N')}, "
                   f"|u2| up to {_fmt(s['start_u2_Nm'], ' N m')} and an angular velocity of "
                   f"{_fmt(s['start_demanded_w_radps'], ' rad/s')};")
@@ -245,7 +245,7 @@ def _run_into(out, args, sc, plant, controller, run, figures, hull_semi_axes, Ru
         ("peak |u1|, min u1", f"{_fmt(s['peak_u1_N'], ' N')}, {_fmt(s['u1_min_N'], ' N')}"),
         ("peak |u2|", _fmt(s["peak_u2_Nm"], " N m")),
     ]
-    if res.paper_law:
+    if res.theorem is not None:
         rows += [
             ("Theorem 1 bound V(t) ≤ …", "holds" if s["bound_holds"] else
              f"violated (min margin {_fmt(s['min_margin_bound'])})"),

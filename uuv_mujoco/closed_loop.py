@@ -51,8 +51,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .control import ControllerError, check_controller, controller_name, is_paper_law
-from .paper.controller import Controller, theta2
+from .control import ControllerError, check_controller, controller_name
+from .laws.registry import law_theorem
+from .paper.controller import theta2
 from .paper.kinematics import to_body
 from .paper.fast import O_EP, O_R, O_RHO1_V, O_RHO2, O_Z, vector_field_kernel
 from .paper.native_abi import checked_native, short_buffer_need
@@ -95,19 +96,34 @@ class RunResult:
     peaks: Peaks | None = None
     #: the last simulated time with a valid state (the log may end earlier)
     reached_s: float | None = None
-    #: the controller that drove the run, as it names itself (:func:`~uuv_mujoco.control.controller_name`)
-    controller: str = ""
-    #: True when that controller is the paper's law, whose Theorem 1 the monitors check
-    paper_law: bool = True
-    #: the controller object itself (not part of the summary)
-    law_obj: object = field(default=None, repr=False, compare=False)
+    #: the law that drove the run (a controller of the protocol; built once, for the run)
+    law: object = field(default=None, repr=False, compare=False)
+    #: the name the law gives itself (:func:`~uuv_mujoco.control.controller_name`): the summary's ``controller``
+    law_name: str = ""
+    #: what Theorem 1's monitors need, from the law (``law.theorem1()``); None: it carries no theorem
+    theorem: object = field(default=None, repr=False, compare=False)
 
     @property
-    def law(self) -> str:
-        """"discrete" or "continuous" for the paper's law; the controller's name otherwise."""
-        if not self.paper_law:
-            return self.controller
-        return "continuous" if self.controller.endswith("continuous") else "discrete"
+    def law_label(self) -> str:
+        """The summary's ``law``: the form ("discrete" or "continuous") of a law carrying Theorem 1
+        (the paper's), the law's name otherwise."""
+        return self.law.form if self.theorem is not None else self.law_name
+
+    # -- former fields, kept as read-only aliases ---------------------------------------------
+    @property
+    def controller(self) -> str:
+        """Deprecated alias of :attr:`law_name`."""
+        return self.law_name
+
+    @property
+    def paper_law(self) -> bool:
+        """Deprecated: True when the law carries Theorem 1 (:attr:`theorem` is not None)."""
+        return self.theorem is not None
+
+    @property
+    def law_obj(self):
+        """Deprecated alias of :attr:`law` (the law object)."""
+        return self.law
 
     def columns(self) -> dict[str, np.ndarray]:
         """The run's arrays by column name (:func:`uuv_mujoco.results.run_columns`)."""
@@ -174,8 +190,8 @@ class RunResult:
             "scenario": sc.name,
             "plant": self.plant,
             "vehicle": self.vehicle.name,
-            "controller": self.controller,
-            "law": self.law,
+            "controller": self.law_name,
+            "law": self.law_label,
             "status": self.status,
             "tracked": tracked(self.completed, float(e[-1]) if done else None, emax, sc.settle_band_m),
             "message": self.message,
@@ -191,10 +207,10 @@ class RunResult:
             "final_distance_to_target_m": float(np.linalg.norm(self.x[-1, 0:3] - final_pd)) if done else None,
             "position_error_at_stop_m": float(e[-1]) if stopped else None,
             "stopped_at_s": float(self.t[-1]) if stopped else None,
-            "theorem1": "applicable" if self.paper_law else NOT_APPLICABLE,
-            "bound_holds": None if not self.paper_law else bool(
+            "theorem1": "applicable" if self.theorem is not None else NOT_APPLICABLE,
+            "bound_holds": None if self.theorem is None else bool(
                 self.completed and mon and np.all(mon["margin_bound"] >= 0.0)),
-            "assumptions_hold": None if not self.paper_law else bool(
+            "assumptions_hold": None if self.theorem is None else bool(
                 self.completed and mon and mon["margin_eq41"] > 0.0
                 and all(np.all(mon[k] >= 0.0) for k in ("margin_rho1", "margin_rho2", "margin_eq40"))
             ),
@@ -264,7 +280,7 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
     scenario.check_runnable(kind)  # the scenario checked itself for its own plant; this one may differ
     if controller is not None:
         check_controller(controller)
-        if kind == "analytic" and is_paper_law(controller) and controller.dt is not None:
+        if kind == "analytic" and law_theorem(controller) is not None and controller.dt is not None:
             raise ValueError("the analytic model evaluates the law inside its integrator (continuous time): give it "
                              "the paper's law with dt=None, or run the discrete-time law on the MuJoCo plant")
     t0 = time.perf_counter()
@@ -275,15 +291,17 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
         if sink is not None:
             sink.rows(res.t, res.x, res.u1, res.u2, res.pd)
     res.wall_time_s = time.perf_counter() - t0
-    if len(res.t) and res.paper_law:
+    if len(res.t) and res.theorem is not None:
         with np.errstate(all="ignore"):  # extreme gains give infinite bounds: reported, not warned about
-            res.mon, res.constants = monitors(res.law_obj, res.vehicle, res.t, res.x, scenario.trajectory)
+            res.mon, res.constants = monitors(res.theorem, res.vehicle, res.t, res.x, scenario.trajectory)
     return res
 
 
 def _prepare(ctrl, res_fields: dict) -> None:
-    res_fields["controller"] = controller_name(ctrl)
-    res_fields["paper_law"] = is_paper_law(ctrl)
+    """The run's law (``about``: the law, its name, its theorem: :func:`_law_fields`), then its reset()."""
+    res_fields["law"] = ctrl
+    res_fields["controller"] = controller_name(ctrl)  # the name the messages use
+    res_fields["theorem"] = law_theorem(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
         try:
@@ -293,6 +311,11 @@ def _prepare(ctrl, res_fields: dict) -> None:
             if err is exc:
                 raise
             raise ControllerError(f"{err} (in reset())") from exc
+
+
+def _law_fields(about: dict) -> dict:
+    """:class:`RunResult`'s law fields from what :func:`_prepare` found."""
+    return {"law": about["law"], "law_name": about["controller"], "theorem": about["theorem"]}
 
 
 def _raised(exc: Exception, ctrl, about: dict, t: float) -> Exception:
@@ -344,10 +367,9 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
             status = "incomplete"  # cannot happen after Scenario.check_runnable; never claim what did not run
             message = f"the plant reached t = {plant.time:.9g} s, not the duration {sc.duration:g} s"
         res = RunResult(sc, "mujoco", veh, t[:row], x[:row], u[:row, 0], u[:row, 1:], pd[:row], status, message,
-                        **about)
+                        **_law_fields(about))
         res.peaks = peaks
         res.reached_s = tk
-        res.law_obj = ctrl
         return res
 
 
@@ -677,20 +699,20 @@ def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
         except ArithmeticError:
             u1, u2 = math.nan, np.full(3, math.nan)  # what the law asked for there is not a number
         u[k, 0], u[k, 1:] = u1, u2
-    res = RunResult(sc, "analytic", veh, np.asarray(sol_t), xs, u[:, 0], u[:, 1:], pd, status, message, **about)
+    res = RunResult(sc, "analytic", veh, np.asarray(sol_t), xs, u[:, 0], u[:, 1:], pd, status, message,
+                    **_law_fields(about))
     res.reached_s = float(sol_t[-1]) if status == "completed" else reached[0]
-    res.law_obj = ctrl
     return res
 
 
-def monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
+def monitors(law, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
              trajectory=None) -> tuple[dict, dict]:
     """Theorem 1 along a run (module docstring): the margins, V(t) and its bound, and the constants.
 
-    ``law`` is the paper's controller that drove the run (its gains, M, estimates and bounding
-    functions are the theorem's; its form does not matter: the monitors use the continuous
-    law's definitions), or a scenario of the paper's law. ``trajectory`` is the p_d the run
-    tracked (default: the law's, or the scenario's). Every row in one compiled pass
+    ``law`` is the paper's law that drove the run or what its ``theorem1()`` returned (its
+    gains, M, estimates and bounding functions are the theorem's; its form does not matter: the
+    monitors use the continuous law's definitions), or a scenario of the paper's law.
+    ``trajectory`` is the p_d the run tracked (default: the law's, or the scenario's). Every row in one compiled pass
     (:func:`uuv_mujoco.monitors.batched_monitors`); :func:`monitors_reference` is the same,
     row by row in Python (``tests/test_monitor_kernel.py`` compares them).
     """
@@ -699,7 +721,7 @@ def monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, 
     return batched_monitors(law, vehicle, t, x, trajectory)
 
 
-def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
+def monitors_reference(law, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
                        trajectory=None) -> tuple[dict, dict]:
     """:func:`monitors` row by row in Python: the readable reference of the compiled pass.
 
@@ -710,7 +732,8 @@ def monitors_reference(law: Controller | Scenario, vehicle: VehicleParams, t: np
     """
     from .monitors import assemble, monitor_law
 
-    law, trajectory, mon_ctrl = monitor_law(law, vehicle, trajectory)
+    law, trajectory = monitor_law(law, vehicle, trajectory)
+    mon_ctrl = law.continuous_law(trajectory)  # the reference evaluates the continuous law row by row
     th1 = vehicle.theta1
     th2 = theta2(vehicle.J, vehicle.g, th1)
     M, J = vehicle.M, vehicle.J

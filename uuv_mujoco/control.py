@@ -1,7 +1,7 @@
 """The controller protocol: what the closed loop asks of any law it runs.
 
 Any object with an ``evaluate`` method of this signature is a controller here, the paper's
-law (:class:`~uuv_mujoco.paper.fast.FastController`, :class:`~uuv_mujoco.paper.controller.Controller`)
+law (:class:`~uuv_mujoco.paper.fast.PaperLaw`, :class:`~uuv_mujoco.paper.controller.PaperLawReference`)
 and a user's alike::
 
     u1, u2 = controller.evaluate(t, ref, p, q, v, w)
@@ -44,15 +44,16 @@ Optional members the loop uses when they exist:
     between updates, the GIL released. The paper's law, the nominal and the geometric laws have
     one; ``evaluate`` must give the same numbers (the Python loop is used with
     ``run(..., loop="python")``, and on the analytic model). See :mod:`uuv_mujoco.paper.native_abi`.
+``theorem1()``
+    what Theorem 1's monitors need (:class:`~uuv_mujoco.paper.theorem.Theorem1Law`), or None:
+    the law says whether it carries the theorem. Only the paper's law does; a run of any
+    other law (no such method, or None) reports the monitors as not applicable.
 
 A file names a controller as ``"module:attr"`` (a scenario's ``[controller] object``, a study's
 ``controllers``). Such a file runs code: it is refused unless the user trusts it
 (``trust_code=True``, ``--trust-code``; :func:`names_user_code`), reading it imports nothing, and
 the run that builds the controller imports the module by path (:func:`load_module`: the file's
 folder first, under a package of its own, never through ``sys.path``).
-
-Theorem 1's monitors belong to the paper's law only: :func:`is_paper_law` says whether a
-controller is it, and a run of any other law reports them as not applicable.
 """
 
 from __future__ import annotations
@@ -85,12 +86,12 @@ class ControllerProtocol(Protocol):
 
 
 def is_paper_law(controller) -> bool:
-    """True for the paper's law (7)-(31), numpy reference or compiled, in either form; False for
-    a variant that sets ``theorem1 = False`` (the nominal law: the robust terms off, so Theorem 1,
-    which needs them under (14) and (29), says nothing about it)."""
-    from .paper.controller import Controller
+    """Deprecated: whether ``controller`` carries Theorem 1 (``controller.theorem1()`` is not
+    None, :func:`uuv_mujoco.laws.registry.law_theorem`): the paper's law (7)-(31) in either form;
+    False for the nominal and geometric laws and any law without a ``theorem1`` method."""
+    from .laws.registry import law_theorem
 
-    return isinstance(controller, Controller) and getattr(controller, "theorem1", True) is not False
+    return law_theorem(controller) is not None
 
 
 def controller_name(controller) -> str:

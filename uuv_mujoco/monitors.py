@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .control import is_paper_law
-from .paper.controller import Controller, theta2
-from .paper.fast import N_OUT, O_U1, O_U2, O_UBAR1, FastController
+from .laws.registry import law_theorem
+from .paper.controller import theta2
+from .paper.fast import N_OUT, O_U1, O_U2, O_UBAR1
 from .paper.monitor_kernel import monitor_rows, monitor_rows_sampled
-from .paper.theorem import lyapunov_bound, theorem1_constants
+from .paper.theorem import Theorem1Law, lyapunov_bound, theorem1_constants
 from .paper.vehicle import VehicleParams
 from .scenario import Scenario
 
@@ -33,34 +33,35 @@ __all__ = ["batched_monitors", "assemble", "monitor_law"]
 
 
 def monitor_law(law, vehicle: VehicleParams, trajectory=None):
-    """(the paper's law, the trajectory, its continuous form as a FastController) for the monitors:
-    a scenario stands for its law; any other controller is refused (Theorem 1 is about (7)-(31))."""
+    """(what the monitors need, :class:`~uuv_mujoco.paper.theorem.Theorem1Law`; the trajectory)
+    of ``law``: a law's own ``theorem1()`` (the run's law, never built again), the result of
+    one, or a scenario of the paper's law (its law built once, here); any other law is refused
+    (Theorem 1 is about (7)-(31))."""
     if isinstance(law, Scenario):
         trajectory = law.trajectory if trajectory is None else trajectory
-        law = law.controller(vehicle, form="continuous")
-    if not is_paper_law(law):
+        law = law.make_controller(vehicle, "analytic")  # the continuous form
+    theorem = law if isinstance(law, Theorem1Law) else law_theorem(law)
+    if theorem is None:
         raise TypeError(f"Theorem 1's monitors are for the paper's law, not {type(law).__name__}")
-    trajectory = law.trajectory if trajectory is None else trajectory
-    mon_ctrl = FastController(law.M, law.gains, law.theta1_hat, law.theta2_hat, law.rho1, law.rho2, trajectory,
-                              dt=None, J_predict=law.J_predict)
-    return law, trajectory, mon_ctrl
+    trajectory = theorem.trajectory if trajectory is None else trajectory
+    return theorem, trajectory
 
 
-def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
+def batched_monitors(law, vehicle: VehicleParams, t: np.ndarray, x: np.ndarray,
                      trajectory=None) -> tuple[dict, dict]:
     """Theorem 1 along a run: the margins, V(t) and its bound (42), and the constants.
 
     The arguments and the result are those of ``uuv_mujoco.closed_loop.monitors``: ``law`` is the
-    paper's controller that drove the run (the monitors use the continuous law's definitions
-    whatever its form) or a scenario of the paper's law; ``trajectory`` the p_d the run tracked
+    paper's law that drove the run or its ``theorem1()`` (the monitors use the continuous law's
+    definitions whatever its form), or a scenario of the paper's law; ``trajectory`` the p_d the run tracked
     (default: the law's, or the scenario's). A trajectory with a packed form (``native()``) is
     sampled inside the kernel; any other is sampled here, row by row, first.
     """
-    law, trajectory, mon_ctrl = monitor_law(law, vehicle, trajectory)
+    law, trajectory = monitor_law(law, vehicle, trajectory)
     th1 = vehicle.theta1
     th2 = theta2(vehicle.J, vehicle.g, th1)
-    th1_tilde = np.asarray(mon_ctrl.theta1_hat, float) - np.asarray(th1, float)  # (14)
-    th2_tilde = np.asarray(th2, float) - np.asarray(mon_ctrl.theta2_hat, float)  # (29)
+    th1_tilde = np.asarray(law.theta1_hat, float) - np.asarray(th1, float)  # (14)
+    th2_tilde = np.asarray(th2, float) - np.asarray(law.theta2_hat, float)  # (29)
     M, J = np.asarray(vehicle.M, float), np.ascontiguousarray(vehicle.J, float)
     G = law.gains
     consts = theorem1_constants(G, M, J, trajectory.speed_bound())
@@ -70,7 +71,7 @@ def batched_monitors(law: Controller | Scenario, vehicle: VehicleParams, t: np.n
     n = len(t)
     V, m1, m2, m40 = (np.zeros(n) for _ in range(4))
     out0 = np.zeros(N_OUT)
-    law_args = (mon_ctrl.cfg, mon_ctrl.theta1_hat, mon_ctrl.theta2_hat, mon_ctrl.delta2, J, Mi, float(G.delta1),
+    law_args = (law.cfg, law.theta1_hat, law.theta2_hat, law.delta2, J, Mi, float(G.delta1),
                 float(consts["eta0"]), th1_tilde, th2_tilde, V, m1, m2, m40, out0)
     native = getattr(trajectory, "native", None)
     if callable(native):

@@ -1,5 +1,6 @@
-"""Scenarios: a vehicle, a plant, the controller's gains, estimates and bounding functions, a
-trajectory, an initial state and a duration, read from TOML files and validated.
+"""Scenarios: the task (a vehicle, a plant, a trajectory, an initial state, a duration, limits,
+noise, metrics, the estimates) and the law that flies it (``Scenario.law``: its registry name and
+its own table, :mod:`uuv_mujoco.laws.registry`), read from TOML files and validated.
 
 The built-in scenarios are TOML files in ``uuv_mujoco/scenarios/`` (``default``, ``paper``);
 :func:`load_scenario` takes a built-in name or a path. Every key is checked: an unknown key, a
@@ -12,11 +13,14 @@ File layout (every table and key; defaults in brackets)::
     [plant]       kind = "mujoco" | "analytic", variant ["exact"] | "fluid", timestep (s),
                   integrator ["RK4"], control_period (s) [= timestep], current [0,0,0] m/s,
                   method ["BDF"] | "Radau" | "LSODA", rtol [1e-6], atol [1e-9]
-    [controller]  kind ["paper"] | "python"
+    [controller]  kind ["paper"] | "python" | "nominal" | "geometric" (the registry's laws,
+                  :mod:`uuv_mujoco.laws.registry`; each reads its own table)
                   paper: form ["discrete"] | "continuous", kr, kz, alpha, delta1, sigma, eps1, eps2
                   python: object = "module:attribute" (a controller, copied for each run, or a
                   factory called as factory(vehicle, scenario, **params)), [controller.params]
                   (optional table); runs only with trust_code=True (--trust-code)
+                  nominal, geometric: [controller.params] (optional), the keywords of
+                  make_nominal / make_geometric (:mod:`uuv_mujoco.laws`)
     [estimates]   (paper) fraction: θ̂1 = fraction·θ1 and θ̂2 = fraction·θ2, entry by entry
     [bounds]      (paper) kind = "published": theta_bar (θ̄ = theta_bar·θ in (52)), B [0.1];
                   kind = "box": lower, upper (θ known to lie in [lower·θ, upper·θ]), B [1e-6]
@@ -54,15 +58,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .paper.controller import Controller, GainError, Gains, Rho1Box, Rho1Published, Rho2Box, Rho2Published, theta2
+from .paper.controller import Gains
 from .paper.dynamics import State, StateError
-from .paper.fast import FastController
 from .paper.trajectory import TRAJECTORIES
 from .paper.vehicle import VehicleParams
-from .control import ControllerError, check_controller, names_user_code, resolve_object, untrusted_message
+from .control import names_user_code, untrusted_message
+from .laws.paper import FORMS as _FORMS
+from .laws.paper import PaperTable, paper_law, parse_paper_table
+from .laws.paper import estimates as _estimates
+from .laws.python import PythonLaw
+from .laws.registry import LAWS, LawSpec, build_law
 from .plant.model_file import VEHICLES, ModelFileError, load_vehicle, vehicle_limits
 
-__all__ = ["Scenario", "PlantSpec", "PythonController", "ScenarioError", "load_scenario", "builtin_scenarios",
+__all__ = ["Scenario", "PlantSpec", "PythonLaw", "PythonController", "ScenarioError", "load_scenario", "builtin_scenarios",
            "SCENARIO_DIR"]
 
 SCENARIO_DIR = Path(files("uuv_mujoco") / "scenarios")  # package data, installed as files (not zipped)
@@ -89,79 +97,11 @@ class PlantSpec:
         return int(round(self.control_period / self.timestep))
 
 
-@dataclass(frozen=True)
-class PythonController:
-    """A user's controller named in a scenario file: ``[controller] kind = "python"``.
+#: the former name of :class:`~uuv_mujoco.laws.python.PythonLaw` (deprecated)
+PythonController = PythonLaw
 
-    ``ref`` is ``"module:attribute"``; the attribute is either a controller (an object with
-    ``evaluate``, **copied** for each run with :func:`copy.deepcopy`, so that no two runs, on
-    threads or one after the other, share its state) or a factory (a class or function) called as
-    ``factory(vehicle, scenario, **params)`` with the vehicle's :class:`VehicleParams` (the
-    model file's numbers) and the :class:`Scenario`. ``search_dir`` is the folder the module is
-    looked for in first (the scenario file's; :func:`~uuv_mujoco.control.load_module`). Nothing
-    is imported until :meth:`build` (a run building its controller). ``where`` locates the
-    reference in its file, for messages.
-    """
-
-    ref: str
-    params: dict = dataclasses.field(default_factory=dict)
-    search_dir: str | None = None
-    where: str = ""
-
-    @property
-    def _where(self) -> str:
-        return self.where or repr(self.ref)
-
-    def resolve(self):
-        """The object the reference names (imports its module); :class:`ControllerError` naming the file."""
-        try:
-            return resolve_object(self.ref, self.search_dir)
-        except ControllerError as exc:
-            raise ControllerError(f"{self._where}: {exc}") from exc.__cause__
-
-    def build(self, vehicle: VehicleParams, scenario: Scenario):
-        """A controller of its own for one run; every failure of the user's object is a
-        :class:`ControllerError` naming the file and the reference."""
-        import copy
-        import inspect
-
-        where = self._where
-        obj = self.resolve()
-        if isinstance(obj, type) or not callable(getattr(obj, "evaluate", None)):
-            if not callable(obj):
-                raise ControllerError(f"{where}: is neither a controller (an object with evaluate(t, ref, p, q, v, "
-                                      "w)) nor a factory returning one")
-            try:
-                signature = inspect.signature(obj)
-            except (TypeError, ValueError):  # a builtin without one: the call says what is wrong
-                signature = None
-            if signature is not None:
-                try:
-                    signature.bind(vehicle, scenario, **self.params)
-                except TypeError as exc:
-                    kind = "a class whose __init__" if isinstance(obj, type) else "a factory that"
-                    raise ControllerError(
-                        f"{where}: cannot be called as factory(vehicle, scenario, **params) with params "
-                        f"{sorted(self.params)}: {exc} (a factory is {kind} takes (vehicle, scenario) and the "
-                        "[controller.params] keys)") from None
-            try:
-                ctrl = obj(vehicle, scenario, **self.params)
-            except Exception as exc:  # the user's factory failed: its error, named
-                raise ControllerError(f"{where}: the factory raised {type(exc).__name__}: {exc}") from exc
-        else:
-            if self.params:
-                raise ControllerError(f"{where} is a controller instance, not a factory: it takes no "
-                                      f"[controller.params] (got {sorted(self.params)}); name a factory to give "
-                                      "it parameters")
-            try:
-                ctrl = copy.deepcopy(obj)  # each run its own state: threads, processes, one worker alike
-            except Exception as exc:
-                raise ControllerError(
-                    f"{where} is a controller instance, which each run copies (copy.deepcopy) so that runs do "
-                    f"not share its state, but it cannot be copied ({type(exc).__name__}: {exc}): name a factory "
-                    "that builds one instead") from exc
-        check_controller(ctrl, f"{where} returned")
-        return ctrl
+#: the former fields of :class:`Scenario` that belong to its law (``Scenario.replace`` still takes them)
+_LAW_FIELDS = ("form", "gains", "bounds", "python_controller")
 
 
 @dataclass(frozen=True)
@@ -171,11 +111,10 @@ class Scenario:
     vehicle: str
     duration: float
     plant: PlantSpec
-    #: the paper's law: "discrete" | "continuous"; None with a python controller
-    form: str | None
-    gains: Gains | None
+    #: the law: its registry name and its own table (:mod:`uuv_mujoco.laws.registry`)
+    law: LawSpec
+    #: [estimates] fraction: θ̂1 = fraction·θ1, θ̂2 = fraction·θ2; None without an [estimates] table
     estimate_fraction: float | None
-    bounds: dict | None
     trajectory: object
     initial: State
     settle_band_m: float
@@ -189,8 +128,6 @@ class Scenario:
     sensor_noise: tuple = (0.0, 0.0, 0.0)
     #: seed of the sensor noise
     seed: int = 0
-    #: a user's controller (``[controller] kind = "python"``); None: the paper's law
-    python_controller: PythonController | None = None
 
     def __post_init__(self):
         self.check_runnable(self.plant.kind)
@@ -221,21 +158,43 @@ class Scenario:
 
     @property
     def paper_law(self) -> bool:
-        """True when the scenario runs the paper's law (7)-(31)."""
-        return self.python_controller is None
+        """True when the scenario runs the paper's law (7)-(31) (``[controller] kind = "paper"``)."""
+        return self.law.kind == "paper"
+
+    @property
+    def form(self) -> str | None:
+        """The paper's law's form ("discrete" or "continuous"); None for another law."""
+        return self.law.params.form if isinstance(self.law.params, PaperTable) else None
+
+    @property
+    def gains(self) -> Gains | None:
+        """The paper's law's gains (Section III); None for another law."""
+        return self.law.params.gains if isinstance(self.law.params, PaperTable) else None
+
+    @property
+    def bounds(self) -> dict | None:
+        """The paper's law's [bounds]; None for another law."""
+        return self.law.params.bounds if isinstance(self.law.params, PaperTable) else None
+
+    @property
+    def python_controller(self) -> PythonLaw | None:
+        """A user's law (``[controller] kind = "python"``); None for the registry's own."""
+        return self.law.params if self.law.kind == "python" else None
 
     def law_name(self, plant: str | None = None) -> str:
-        """The law a run of this scenario on ``plant`` uses: "discrete", "continuous" or the object's name."""
+        """The law a run of this scenario on ``plant`` uses: "discrete", "continuous", the
+        object's ``module:attr``, or the registry's name."""
+        if self.law.kind == "python":
+            return self.law.params.target
         if not self.paper_law:
-            return self.python_controller.ref
+            return self.law.kind
         return "continuous" if (plant or self.plant.kind) == "analytic" else self.form
 
     def make_controller(self, vehicle: VehicleParams, plant: str | None = None):
-        """The scenario's controller for ``vehicle`` on ``plant`` (default the scenario's): the
-        paper's law (:meth:`controller`; its continuous form on the analytic model) or the user's."""
-        if self.paper_law:
-            return self.controller(vehicle, form="continuous" if (plant or self.plant.kind) == "analytic" else None)
-        return self.python_controller.build(vehicle, self)
+        """The scenario's law for ``vehicle`` on ``plant`` (default the scenario's), built by its
+        factory in the registry (:func:`uuv_mujoco.laws.registry.build_law`): the paper's law in
+        the table's form (its continuous form on the analytic model), or another law."""
+        return build_law(self, vehicle, plant)
 
     @property
     def log_every(self) -> int:
@@ -243,6 +202,23 @@ class Scenario:
         return max(1, int(round(self.log_period / self.plant.control_period)))
 
     def replace(self, **changes) -> Scenario:
+        """A copy with ``changes``; the law's former fields (form, gains, bounds of the paper's
+        law, python_controller) are still taken and go to :attr:`law`."""
+        old = {k: changes.pop(k) for k in _LAW_FIELDS if k in changes}
+        if old:
+            law = self.law
+            if "python_controller" in old:
+                pc = old.pop("python_controller")
+                if pc is not None:
+                    law = LawSpec("python", pc)
+                elif not isinstance(law.params, PaperTable) and {"form", "gains", "bounds"} <= set(old):
+                    law = LawSpec("paper", PaperTable(old.pop("form"), old.pop("gains"), old.pop("bounds")))
+            if old:
+                if not isinstance(law.params, PaperTable):
+                    raise ScenarioError(f"scenario {self.name!r}: {sorted(old)} belong to the paper's law, which it "
+                                        f"does not run (it runs {self.law_name()})")
+                law = LawSpec("paper", dataclasses.replace(law.params, **old))
+            changes["law"] = law
         return dataclasses.replace(self, **changes)
 
     def with_plant(self, kind: str) -> Scenario:
@@ -250,50 +226,21 @@ class Scenario:
             raise ScenarioError(f"plant must be one of {PLANT_KINDS}, got {kind!r}")
         return self.replace(plant=dataclasses.replace(self.plant, kind=kind))
 
-    # -- what the controller knows ----------------------------------------------------------
-    def estimates(self, vehicle: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
-        """θ̂1, θ̂2: each entry ``estimate_fraction`` of the true one."""
-        th1 = vehicle.theta1
-        th2 = theta2(vehicle.J, vehicle.g, th1)
-        if self.estimate_fractions is not None:
-            f = np.asarray(self.estimate_fractions, float)
-            return f[:6] * th1, f[6:] * th2
-        return self.estimate_fraction * th1, self.estimate_fraction * th2
+    # -- the paper's law (deprecated here: :mod:`uuv_mujoco.laws.paper` builds it) ------------
+    def estimates(self, vehicle: VehicleParams):
+        """θ̂1, θ̂2 of [estimates] (:func:`uuv_mujoco.laws.paper.estimates`)."""
+        return _estimates(vehicle, self.estimate_fraction, self.estimate_fractions)
 
-    def bounding_functions(self, vehicle: VehicleParams):
-        th1 = vehicle.theta1
-        th2 = theta2(vehicle.J, vehicle.g, th1)
-        b = self.bounds
-        if b["kind"] == "published":
-            # (52): A = max θ̄1, C = max θ̄2 with θ̄ = theta_bar·θ
-            return (Rho1Published(A=float(np.max(b["theta_bar"] * th1)), B=b["B"]),
-                    Rho2Published(C=float(np.max(b["theta_bar"] * th2))))
-        th1h, th2h = self.estimates(vehicle)
-        lo, hi = b["lower"], b["upper"]
-        lo2 = theta2(lo * vehicle.J, lo * vehicle.g, lo * th1)  # every θ2 entry is a product of
-        hi2 = theta2(hi * vehicle.J, hi * vehicle.g, hi * th1)  # non-negative parameters
-        return Rho1Box.for_box(th1h, lo * th1, hi * th1, B=b["B"]), Rho2Box.for_box(th2h, lo2, hi2)
-
-    def controller(self, vehicle: VehicleParams, form: str | None = None, fast: bool = True) -> Controller:
-        """The paper's law for this vehicle: M and the estimates only, never the true h, g or J."""
+    def controller(self, vehicle: VehicleParams, form: str | None = None, fast: bool = True):
+        """Deprecated: the paper's law for this vehicle (:func:`uuv_mujoco.laws.paper.paper_law`)."""
         if not self.paper_law:
-            raise ScenarioError(f"scenario {self.name!r} runs {self.python_controller.ref}, not the paper's law: "
+            raise ScenarioError(f"scenario {self.name!r} runs {self.law_name()}, not the paper's law: "
                                 "it has no gains, estimates or bounds")
-        form = self.form if form is None else form
-        th1h, th2h = self.estimates(vehicle)
-        rho1, rho2 = self.bounding_functions(vehicle)
-        cls = FastController if fast else Controller
-        dt = self.plant.control_period if form == "discrete" else None
-        # with box bounds the designer knows a lower bound of J, which keeps the discrete-time
-        # z prediction contracting for every J in the box (Controller, J_predict)
-        J_predict = self.bounds["lower"] * vehicle.J if self.bounds["kind"] == "box" and self.bounds["lower"] > 0 \
-            else None
-        return cls(vehicle.M, self.gains, th1h, th2h, rho1, rho2, self.trajectory, dt=dt, J_predict=J_predict)
+        return paper_law(vehicle, self, form=self.form if form is None else form, fast=fast)
 
 
 PLANT_KINDS = ("mujoco", "analytic")
-_FORMS = ("discrete", "continuous")
-_CONTROLLER_KINDS = ("paper", "python")
+_CONTROLLER_KINDS = tuple(LAWS)  # the registry's laws (uuv_mujoco.laws.registry)
 _METHODS = ("BDF", "Radau", "LSODA")
 _INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 
@@ -404,7 +351,9 @@ _TABLES = {
         "atol": (_NUM, 1e-9, _pos, "a positive number"),
     },
     "controller": {
-        "kind": (str, "paper", lambda x: x in _CONTROLLER_KINDS, f"one of {_CONTROLLER_KINDS}"),
+        "kind": (str, "paper", lambda x: x in _CONTROLLER_KINDS,
+                 "one of ('paper', 'python') or another law of the registry: "
+                 + ", ".join(repr(k) for k in _CONTROLLER_KINDS if k not in ("paper", "python"))),
         "form": (str, "discrete", lambda x: x in _FORMS, f"one of {_FORMS}"),
         **{k: (_NUM, REQUIRED, _pos, "a positive number (Section III)") for k in
            ("kr", "kz", "alpha", "delta1", "sigma", "eps1", "eps2")},
@@ -504,7 +453,7 @@ def parse_scenario(doc: dict, source: str = "<dict>", trust_code: bool = False) 
     otherwise valid, unless ``trust_code`` is True: its code would run with the user's rights.
     """
     sc = _parse(doc, source)
-    pc = sc.python_controller
+    pc = sc.python_controller  # the registry's own laws are the package's code: only python names a user's
     if pc is not None and not trust_code and names_user_code(pc.ref):
         raise ScenarioError(untrusted_message(source, pc.ref))
     return sc
@@ -513,8 +462,8 @@ def parse_scenario(doc: dict, source: str = "<dict>", trust_code: bool = False) 
 def _parse(doc: dict, source: str) -> Scenario:
     top = _read_table(doc, None, _TOP, source)
     vehicle = _vehicle(top["vehicle"], source)
-    python_controller = _python_controller(doc, source)
-    paper_tables = () if python_controller is None else ("controller", "estimates", "bounds")
+    law = _other_law(doc, source)  # None: the paper's law, whose tables _TABLES checks
+    paper_tables = () if law is None else ("controller", "estimates", "bounds")
     for table in _TABLES:
         if table not in doc and table not in _OPTIONAL_TABLES and table not in paper_tables:
             raise ScenarioError(f"{source}: missing table [{table}]")
@@ -533,9 +482,10 @@ def _parse(doc: dict, source: str) -> Scenario:
         raise ScenarioError(f"{source}: [plant] variant = {pl['variant']!r}: the analytic model is 'exact' only")
     plant = PlantSpec(**pl)
 
-    form = gains = b = fraction = None
-    if python_controller is None:
-        form, gains, b, fraction = _paper_law(t, source)
+    fraction = None
+    if law is None:
+        fraction = t["estimates"]["fraction"]
+        law = LawSpec("paper", parse_paper_table(t["controller"], t["bounds"], fraction, source, ScenarioError))
 
     tr = dict(t["trajectory"])
     kind = tr.pop("kind")
@@ -594,9 +544,9 @@ def _parse(doc: dict, source: str) -> Scenario:
         limits = (tuple(lo), tuple(hi))
     return Scenario(
         name=top["name"], description=top["description"], vehicle=vehicle, duration=top["duration"],
-        plant=plant, form=form, gains=gains, estimate_fraction=fraction, bounds=b,
+        plant=plant, law=law, estimate_fraction=fraction,
         trajectory=trajectory, initial=initial, settle_band_m=t["metrics"]["settle_band_m"], log_period=log_period,
-        source=source, limits=limits, python_controller=python_controller,
+        source=source, limits=limits,
     )
 
 
@@ -647,11 +597,38 @@ def _vehicle(value: str, source: str) -> str:
 _PYTHON_KEYS = ("kind", "object", "params")
 
 
-def _python_controller(doc: dict, source: str) -> PythonController | None:
-    """``[controller] kind = "python"``: the object's reference, checked to resolve; else None."""
+_OWN_LAW_KEYS = ("kind", "params")
+
+
+def _other_law(doc: dict, source: str) -> LawSpec | None:
+    """A law other than the paper's from ``[controller]``: ``kind = "python"`` (its object's
+    reference, nothing imported) or another law of the registry (``nominal``, ``geometric``)
+    with its factory's keywords in ``[controller.params]``; None for the paper's law (or an
+    error :func:`_read_table` reports)."""
     raw = doc.get("controller")
-    if not isinstance(raw, dict) or raw.get("kind", "paper") != "python":
-        return None  # the paper's law, or an error _read_table reports
+    kind = raw.get("kind", "paper") if isinstance(raw, dict) else "paper"
+    if kind == "python":
+        return LawSpec("python", _python_controller(doc, source))
+    if kind == "paper" or kind not in LAWS:
+        return None
+    where = f"{source}: [controller]"
+    unknown = sorted(set(raw) - set(_OWN_LAW_KEYS))
+    if unknown:
+        raise ScenarioError(f"{where} {unknown[0]} is not a key of kind = {kind!r}; allowed: {', '.join(_OWN_LAW_KEYS)}"
+                            f" (its parameters go in [controller.params])")
+    params = raw.get("params", {})
+    if not isinstance(params, dict):
+        raise ScenarioError(f"{where} params must be a table ([controller.params]), got {params!r}")
+    for table in ("estimates", "bounds"):
+        if table in doc:
+            raise ScenarioError(f"{source}: [{table}] belongs to the paper's law; a scenario with [controller] "
+                                f"kind = {kind!r} leaves it out (give estimate_fraction in [controller.params])")
+    return LawSpec(kind, dict(params))
+
+
+def _python_controller(doc: dict, source: str) -> PythonLaw:
+    """``[controller] kind = "python"``: the object's reference, checked in form (nothing imported)."""
+    raw = doc["controller"]
     where = f"{source}: [controller]"
     unknown = sorted(set(raw) - set(_PYTHON_KEYS))
     if unknown:
@@ -672,44 +649,8 @@ def _python_controller(doc: dict, source: str) -> PythonController | None:
         raise ScenarioError(f"{where} object = {ref!r}: must have the form 'module:attribute', e.g. "
                             "'my_laws:make_pd'")
     # nothing is imported here: the module is found and run only when a run builds its controller
-    return PythonController(ref=ref, params=dict(params), search_dir=str(_source_dir(source).resolve()),
+    return PythonLaw(target=ref, params=dict(params), search_dir=str(_source_dir(source).resolve()),
                             where=f"{where} object = {ref!r}")
-
-
-def _paper_law(t: dict, source: str):
-    """The paper's law from [controller], [estimates], [bounds]: (form, gains, bounds, estimate fraction)."""
-    c = dict(t["controller"])
-    c.pop("kind")
-    form = c.pop("form")
-    try:
-        gains = Gains(**c)
-    except GainError as exc:
-        raise ScenarioError(f"{source}: [controller] {exc}") from None
-
-    b = dict(t["bounds"])
-    if b["kind"] == "published":
-        extra = {"lower", "upper"} & set(b)
-        if extra:
-            raise ScenarioError(f"{source}: [bounds] {sorted(extra)[0]} is for kind = 'box', not 'published'")
-        if "theta_bar" not in b:
-            raise ScenarioError(f"{source}: [bounds] missing key 'theta_bar' (a positive number (θ̄ = theta_bar·θ))")
-        b.setdefault("B", 0.1)
-    else:
-        if "theta_bar" in b:
-            raise ScenarioError(f"{source}: [bounds] theta_bar is for kind = 'published', not 'box'")
-        for key in ("lower", "upper"):
-            if key not in b:
-                raise ScenarioError(f"{source}: [bounds] missing key {key!r} (a fraction of the true values)")
-        frac = t["estimates"]["fraction"]
-        if not b["lower"] <= 1.0 <= b["upper"]:
-            raise ScenarioError(
-                f"{source}: [bounds] lower = {b['lower']}, upper = {b['upper']}: the box must contain the true "
-                f"values (lower ≤ 1 ≤ upper), or (14) and (29) cannot hold")
-        if not b["lower"] <= frac <= b["upper"]:
-            raise ScenarioError(
-                f"{source}: [estimates] fraction = {frac}: must lie in the box [{b['lower']}, {b['upper']}]")
-        b.setdefault("B", 1e-6)
-    return form, gains, b, t["estimates"]["fraction"]
 
 
 def builtin_scenarios() -> dict[str, Path]:

@@ -78,6 +78,9 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path
+from .laws.paper import box_bounds
+from .laws.registry import LAWS as _REGISTRY
+from .laws.registry import LawSpec
 from .outputs import OutputLink, open_output
 from .scenario import Scenario, ScenarioError, load_scenario, read_toml
 
@@ -395,10 +398,11 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
                  controllers=controllers, limits=limits)
 
 
-#: the laws a study can name: the base scenario's paper law, its nominal variant (robust terms
-#: off), and the geometric baseline, each built from the same scenario (the same estimates)
-LAWS = {"paper": None, "nominal": "uuv_mujoco.laws.nominal:make_nominal",
-        "geometric": "uuv_mujoco.laws.geometric:make_geometric"}
+#: the laws a study can name, from the registry (:mod:`uuv_mujoco.laws.registry`), each with its
+#: factory's ``module:attr`` (None: the base scenario's paper law): the paper law, its nominal
+#: variant (robust terms off), and the geometric baseline, each built from the same scenario
+#: (the same estimates)
+LAWS = {name: entry.ref for name, entry in _REGISTRY.items() if name != "python"}
 
 
 def _names(doc: dict, key: str, path, ok, allowed: str) -> tuple:
@@ -410,16 +414,16 @@ def _names(doc: dict, key: str, path, ok, allowed: str) -> tuple:
 
 
 def _variant_controller(name: str | None, sc: Scenario, study: Study):
-    """The controller object of a variant (None: the scenario's own); a ``module:attr`` is looked
-    for beside the study file first (:func:`~uuv_mujoco.control.load_module`)."""
+    """The controller object of a variant (None: the scenario's own), built by the registry
+    (:func:`~uuv_mujoco.laws.registry.study_law`); a ``module:attr`` is looked for beside the
+    study file first (:func:`~uuv_mujoco.control.load_module`)."""
     if name is None or LAWS.get(name, name) is None:
         return None
+    from .laws.registry import study_law
     from .plant.model_file import load_vehicle
-    from .scenario import PythonController
 
     ref = LAWS.get(name, name)
-    spec = PythonController(ref=ref, search_dir=study.controllers_dir, where=f"{study.source}: controllers {ref!r}")
-    return spec.build(load_vehicle(sc.vehicle), sc)
+    return study_law(name, sc, load_vehicle(sc.vehicle), study.controllers_dir, f"{study.source}: controllers {ref!r}")
 
 
 def _toml(value) -> str:
@@ -454,7 +458,7 @@ def draw_scenario(study: Study, i: int) -> tuple[Scenario, dict]:
         blo, bhi = min(lo**level, 1.0), max(hi**level, 1.0)
         f = np.exp(rng.uniform(math.log(blo), math.log(bhi), 29))
         changes["estimate_fractions"] = tuple(float(x) for x in f)
-        changes["bounds"] = {"kind": "box", "lower": blo, "upper": bhi, "B": 1e-6}
+        changes["law"] = LawSpec("paper", dataclasses.replace(base.law.params, bounds=box_bounds(blo, bhi)))
         row.update(estimate_fraction_min=float(f.min()), estimate_fraction_max=float(f.max()),
                    mismatch_max=float(np.abs(f - 1.0).max()))
     else:
@@ -506,7 +510,7 @@ def run_row(study: Study, j: int, progress=None) -> dict:
 
         sc = sc.replace(limits=vehicle_limits(sc.vehicle))
     res = run(sc, controller=_variant_controller(name, sc, study), progress=progress)
-    row.update(run=j, draw=i, controller=name or res.controller, limits=lim)
+    row.update(run=j, draw=i, controller=name or res.law_name, limits=lim)
     s = res.summary()
     sat = s["saturation_fraction"]
     row.update(  # the summary's verdicts: tracked, and final and settling metrics None for a run that stopped

@@ -301,6 +301,8 @@ def _each(jobs, done=None) -> list[Path]:
 
 
 def _title(res) -> str:
+    if not isinstance(res, SimpleNamespace):  # a RunResult: its law as the figures read it
+        res = _figure_data(res)
     s = res.scenario
     law = f"{res.law} law" if res.paper_law else res.controller
     return f"{s.name}: {res.vehicle.name}, {res.plant} plant, {law}"
@@ -422,8 +424,8 @@ def _figure_data(res) -> SimpleNamespace:
     s = res.scenario
     return SimpleNamespace(
         scenario=SimpleNamespace(name=s.name, settle_band_m=float(s.settle_band_m)),
-        vehicle=SimpleNamespace(name=res.vehicle.name), plant=res.plant, law=res.law, paper_law=bool(res.paper_law),
-        controller=res.controller, t=np.asarray(res.t), x=np.asarray(res.x), pd=np.asarray(res.pd),
+        vehicle=SimpleNamespace(name=res.vehicle.name), plant=res.plant, law=res.law_label,
+        paper_law=res.theorem is not None, controller=res.law_name, t=np.asarray(res.t), x=np.asarray(res.x), pd=np.asarray(res.pd),
         u1=np.asarray(res.u1), u2=np.asarray(res.u2),
         mon={k: np.asarray(res.mon[k]) for k in ("V", "V_bound")} if res.mon else {},
     )

@@ -463,29 +463,32 @@ class _Thread:
 
 
 def _properties(scenario, plant: str, controller=None) -> dict:
-    """The run's metadata, stored as the recording's ``run`` property: the controller actually
-    used (``controller``: the object, or None for the scenario's own), and the paper law's gains,
-    estimates and bounds only when it is the paper's law."""
-    from uuv_mujoco.control import controller_name, is_paper_law
+    """The run's metadata, stored as the recording's ``run`` property: the law actually used
+    (``controller``: the object, or None for the scenario's own, then built here by its registry
+    factory, except a user's ``kind = "python"`` law, named by its ``module:attr`` and not run),
+    its name and whether it carries Theorem 1 as the law says (``theorem1()``), and the paper
+    law's gains and estimates only when it carries the theorem."""
+    from uuv_mujoco.control import controller_name
+    from uuv_mujoco.laws.registry import law_theorem
 
+    if controller is None and scenario.law.kind != "python":
+        from uuv_mujoco.plant.model_file import load_vehicle
+
+        controller = scenario.make_controller(load_vehicle(scenario.vehicle), plant)
     if controller is None:
-        name, paper = scenario.law_name(plant), scenario.paper_law
+        name, theorem = scenario.law_name(plant), None
     else:
-        name, paper = controller_name(controller), is_paper_law(controller)
+        name, theorem = controller_name(controller), law_theorem(controller)
     props = dict(
         scenario=scenario.name, vehicle=scenario.vehicle, plant=plant, controller=name,
-        theorem1="applicable" if paper else "not applicable",
+        theorem1="applicable" if theorem is not None else "not applicable",
         trajectory=repr(scenario.trajectory), duration_s=float(scenario.duration),
         source=str(scenario.source), package_version=uuv_mujoco.__version__,
     )
-    if paper and controller is not None:
-        props.update(law="continuous" if controller.dt is None else "discrete",
-                     gains=json.dumps(asdict(controller.gains)),
-                     theta1_hat=json.dumps(controller.theta1_hat.tolist()),
-                     theta2_hat=json.dumps(controller.theta2_hat.tolist()))
-    elif paper:
-        props.update(law=scenario.law_name(plant), gains=json.dumps(asdict(scenario.gains)),
-                     estimate_fraction=float(scenario.estimate_fraction), bounds=json.dumps(scenario.bounds))
+    if theorem is not None:
+        props.update(law=controller.form, gains=json.dumps(asdict(theorem.gains)),
+                     theta1_hat=json.dumps(theorem.theta1_hat.tolist()),
+                     theta2_hat=json.dumps(theorem.theta2_hat.tolist()))
     return props
 
 

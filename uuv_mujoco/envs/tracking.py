@@ -348,7 +348,7 @@ class TrackingEnv(gym.Env):
             return None
         sc = self.scenario
         if not sc.paper_law:
-            raise ValueError(f"estimate_range: scenario {sc.name!r} runs {sc.python_controller.ref}, not the paper's "
+            raise ValueError(f"estimate_range: scenario {sc.name!r} runs {sc.law_name()}, not the paper's "
                              "law: it has no estimates to draw")
         try:
             lo, hi = (float(v) for v in rng)
@@ -450,7 +450,9 @@ class TrackingEnv(gym.Env):
     def paper_controller(self):
         """The paper's law of this episode: the scenario's gains and bounds with the episode's
         estimates (the scenario's own when none are drawn), as ``run`` builds it."""
-        return self.episode_scenario.controller(self.vehicle)
+        from ..laws.paper import paper_law
+
+        return paper_law(self.vehicle, self.episode_scenario, "mujoco")
 
     # -- Gymnasium ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

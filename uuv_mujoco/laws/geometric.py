@@ -4,7 +4,7 @@ T. Lee, M. Leok, N. H. McClamroch, "Geometric tracking control of a quadrotor UA
 49th IEEE Conference on Decision and Control, 2010, pp. 5420-5425, adapted to a vehicle with
 one body-fixed thrust u1 along body x, three body torques u2, no gravity, and the added mass
 of (5). A baseline for the paper's robust law, not that law: Theorem 1 says nothing about it
-(``theorem1 = False``; a run reports "not applicable").
+(``theorem1()`` is None; a run reports "not applicable").
 
 It knows what the paper's law knows and nothing more: M (diagonal, from the model file) and
 the constant estimates θ̂1 = ĥ (damping (45), eq. (13)) and θ̂2, of which it uses Ĵ = θ̂2[0:3]
@@ -414,7 +414,9 @@ class GeometricController:
 
     name = "geometric (Lee et al. 2010)"
     #: Theorem 1 is about the paper's law; this law has no part in it
-    theorem1 = False
+    def theorem1(self):
+        """None: Theorem 1 is about the paper's law (7)-(31), not this one."""
+        return None
 
     def __init__(self, M, J_hat, g_hat, theta1_hat, kx=DEFAULT_GAINS["kx"], kv=DEFAULT_GAINS["kv"],
                  kR=DEFAULT_GAINS["kR"], kW=DEFAULT_GAINS["kW"], F0=DEFAULT_GAINS["F0"], F1=DEFAULT_GAINS["F1"],
@@ -501,7 +503,9 @@ def scenario_estimates(vehicle, scenario, estimate_fraction=None):
         return f * th1, f * th2
     if scenario is not None and (getattr(scenario, "estimate_fractions", None) is not None
                                  or getattr(scenario, "estimate_fraction", None) is not None):
-        return scenario.estimates(vehicle)
+        from .paper import estimates
+
+        return estimates(vehicle, scenario.estimate_fraction, scenario.estimate_fractions)
     return DEFAULT_ESTIMATE_FRACTION * th1, DEFAULT_ESTIMATE_FRACTION * th2
 
 

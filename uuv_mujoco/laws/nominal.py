@@ -39,10 +39,8 @@ Theorem 1
 ---------
 Theorem 1 is proved for the robust law under assumptions (14) and (29); with ρ1 = ρ2 = 0 those
 fail for any estimate error, so this law must not be reported as the paper's.
-:class:`NominalController` sets ``theorem1 = False``. :func:`uuv_mujoco.control.is_paper_law`
-must honour it (``isinstance(controller, Controller) and getattr(controller, "theorem1", True) is
-not False``); while it returns True for every ``paper.controller.Controller``, a run of this law is
-named and monitored as the paper's, which would be false.
+:meth:`NominalController.theorem1` returns None, so a run of it has no monitors and reports
+Theorem 1 as not applicable (:func:`uuv_mujoco.laws.registry.law_theorem`).
 """
 
 from __future__ import annotations
@@ -51,7 +49,7 @@ import dataclasses
 import math
 
 from ..paper.controller import N_THETA2, Controller, GainError, Gains, Rho1Box, Rho2Box
-from ..paper.fast import FastController
+from ..paper.fast import PaperLaw
 
 __all__ = ["NominalController", "nominal", "make_nominal", "RHO1_FLOOR", "DEFAULT_ESTIMATE_FRACTION"]
 
@@ -61,14 +59,16 @@ RHO1_FLOOR = math.ulp(0.0)
 DEFAULT_ESTIMATE_FRACTION = 0.8
 
 
-class NominalController(FastController):
+class NominalController(PaperLaw):
     """The paper's law with ρ1 = ρ2 = 0 (module docstring), compiled; a controller of the protocol.
 
-    Parameters are those of :class:`~uuv_mujoco.paper.controller.Controller` without the
-    bounding functions. ``theorem1 = False``: Theorem 1 does not apply to this law.
+    Parameters are those of :class:`~uuv_mujoco.paper.controller.PaperLawReference` without the
+    bounding functions. ``theorem1()`` is None: Theorem 1 does not apply to this law.
     """
 
-    theorem1 = False
+    def theorem1(self):
+        """None: Theorem 1 needs the robust terms under (14) and (29) (module docstring)."""
+        return None
 
     def __init__(self, M, gains: Gains, theta1_hat, theta2_hat, trajectory, dt: float | None = None,
                  J_predict=None):
@@ -91,7 +91,7 @@ def nominal(controller: Controller) -> NominalController:
     """The nominal law of a paper's law: same M, gains, θ̂1, θ̂2, trajectory, Δ and J_predict.
 
     ``controller``: a :class:`~uuv_mujoco.paper.controller.Controller` or
-    :class:`~uuv_mujoco.paper.fast.FastController` (e.g. ``scenario.controller(vehicle)``).
+    :class:`~uuv_mujoco.paper.fast.PaperLaw` (e.g. ``scenario.make_controller(vehicle)``).
     """
     if not isinstance(controller, Controller):
         raise TypeError(f"nominal() takes the paper's law (a paper.controller.Controller), got "
@@ -101,24 +101,27 @@ def nominal(controller: Controller) -> NominalController:
 
 
 def make_nominal(vehicle, scenario, estimate_fraction=None, form=None, **gains) -> NominalController:
-    """Factory for ``[controller] kind = "python"``, ``object = "uuv_mujoco.laws.nominal:make_nominal"``.
+    """The registry's ``nominal`` (:mod:`uuv_mujoco.laws.registry`; also ``[controller] kind =
+    "python"``, ``object = "uuv_mujoco.laws.nominal:make_nominal"``): the paper's factory with
+    the robust terms off (:func:`uuv_mujoco.laws.paper.paper_law`, ``robust=False``).
 
     A scenario of the paper's law (its [controller], [estimates], [bounds] tables) gives the
-    nominal law of ``scenario.controller(vehicle)``. A python-controller scenario has none of
-    those tables: then the gains, the form and the bounds that fix J_predict are ``default``'s,
-    and the estimates θ̂ = ``estimate_fraction``·θ with ``estimate_fraction`` = 0.8 (``default``'s)
+    nominal law of its paper's law. A scenario of another law has none of those tables: then the
+    paper's table (gains, form and the bounds that fix J_predict) is ``default``'s, and the
+    estimates θ̂ = ``estimate_fraction``·θ with ``estimate_fraction`` = 0.8 (``default``'s)
     unless given. Given, ``estimate_fraction`` overrides the scenario's estimates; ``form``
     ("discrete" or "continuous") overrides the form (the default: the scenario's, and continuous
     when the scenario's plant is analytic, as for the paper's law); ``gains`` (kr, kz, alpha,
     delta1, sigma, eps1, eps2) override single gains. Δ is the scenario's control period.
     """
-    from ..scenario import load_scenario
+    from .paper import PaperTable, paper_law
 
     sc = scenario
-    if not sc.paper_law:
-        base = load_scenario("default")
-        sc = sc.replace(python_controller=None, form=base.form, gains=base.gains, bounds=base.bounds,
-                        estimate_fraction=DEFAULT_ESTIMATE_FRACTION, estimate_fractions=None)
+    if not isinstance(sc.law.params, PaperTable):
+        from ..scenario import load_scenario
+
+        sc = sc.replace(law=load_scenario("default").law, estimate_fraction=DEFAULT_ESTIMATE_FRACTION,
+                        estimate_fractions=None)
     if estimate_fraction is not None:
         ef = float(estimate_fraction)
         if not (math.isfinite(ef) and ef > 0.0):
@@ -134,4 +137,4 @@ def make_nominal(vehicle, scenario, estimate_fraction=None, form=None, **gains) 
         form = "continuous" if sc.plant.kind == "analytic" else sc.form
     if form not in ("discrete", "continuous"):
         raise ValueError(f"make_nominal: form must be 'discrete' or 'continuous', got {form!r}")
-    return nominal(sc.controller(vehicle, form=form))
+    return paper_law(vehicle, sc, form=form, robust=False)

@@ -72,6 +72,7 @@ __all__ = [
     "Rho2Box",
     "theta2",
     "box_widths",
+    "PaperLawReference",
     "Controller",
     "ControlTerms",
     "GainError",
@@ -522,8 +523,11 @@ class ControlTerms:
     z_fb: np.ndarray
 
 
-class Controller:
-    """Eqs. (7)-(31). Call ``controller(t, p, q, v, w)`` for (u1, u2), or ``terms(...)``.
+class PaperLawReference:
+    """Eqs. (7)-(31) in numpy: the paper's law written out, the reference the compiled
+    :class:`~uuv_mujoco.paper.fast.PaperLaw` is checked against, and the class holding the law's
+    parameters. Call ``controller(t, p, q, v, w)`` for (u1, u2), or ``terms(...)``.
+    (``Controller`` is its former name, kept as an alias.)
 
     Parameters
     ----------
@@ -566,6 +570,20 @@ class Controller:
         self.J_predict = self.theta2_hat[0:3].copy() if J_predict is None else np.array(J_predict, float)
         if self.J_predict.shape != (3,) or not np.all(self.J_predict > 0):
             raise GainError(f"J_predict must be 3 positive inertias, got {self.J_predict.tolist()}")
+
+    @property
+    def form(self) -> str:
+        """"continuous" (dt None: the law (7)-(31) the paper analyses) or "discrete" (period Δ = dt)."""
+        return "continuous" if self.dt is None else "discrete"
+
+    def theorem1(self):
+        """What Theorem 1's monitors need (:class:`~uuv_mujoco.paper.theorem.Theorem1Law`): this
+        law carries the theorem, in either form. A variant that does not (the nominal law)
+        returns None."""
+        from .fast import PaperLaw
+
+        return PaperLaw(self.M, self.gains, self.theta1_hat, self.theta2_hat, self.rho1, self.rho2,
+                        self.trajectory, dt=None, J_predict=self.J_predict).theorem1()
 
     def __call__(self, t, p, q, v, w) -> tuple[float, np.ndarray]:
         terms = self.terms(t, p, q, v, w)
@@ -722,3 +740,7 @@ class Controller:
     def ubar1_dot(self, terms: ControlTerms, theta1) -> np.ndarray:
         """ū̇1 = B_μ⁻¹(φa + φb θ1), eq. (27), for a given (true) θ1."""
         return self._bmu_inv(terms.phi_a + terms.phi_b @ np.asarray(theta1, float))
+
+
+#: the former name of :class:`PaperLawReference` (deprecated: a generic name for one law)
+Controller = PaperLawReference

@@ -36,7 +36,7 @@ from .controller import (
 from .. import _numba_cache  # noqa: F401  (the package-wide cache stamp: before the first kernel)
 from .native_abi import LAW_SIGNATURE, at, signal_short_buffer
 
-__all__ = ["FastController"]
+__all__ = ["PaperLaw", "FastController"]
 
 # cfg
 C_M, C_KR, C_KZ, C_ALPHA, C_DELTA1, C_SIGMA, C_EPS1, C_EPS2, C_DT = 0, 3, 4, 5, 6, 7, 8, 9, 10
@@ -585,8 +585,10 @@ def control_kernel(sample, p, q, v, w, cfg, th1, th2h, delta2, out, Y1, phi_b, Y
     out[O_RHO2] = rho2
 
 
-class FastController(Controller):
-    """:class:`~.controller.Controller` evaluated by :func:`control_kernel`.
+class PaperLaw(Controller):
+    """The paper's law (7)-(31): :class:`~.controller.PaperLawReference` evaluated by
+    :func:`control_kernel` (exported as ``uuv_mujoco.PaperLaw``; ``FastController`` and
+    ``uuv_mujoco.PaperController`` are its former names, kept as aliases).
 
     ``evaluate(t, ref, p, q, v, w)`` (the controller protocol, :mod:`uuv_mujoco.control`; ``ref``
     the (4, 3) array p_d, ṗ_d, p̈_d, p⃛_d) is the allocation-free path the closed loops use: it
@@ -632,6 +634,17 @@ class FastController(Controller):
                        self.out, self.Y1, self.phi_b, self.Y2)
         return float(self.out[O_U1]), self.out[O_U2:O_U2 + 3]
 
+    def theorem1(self):
+        """What Theorem 1's monitors need (:class:`~.theorem.Theorem1Law`): this law's
+        parameters and the kernel's configuration of its continuous form (Δ = 0), read from
+        this law, not built again."""
+        from .theorem import Theorem1Law
+
+        cfg = self.cfg.copy()
+        cfg[C_DT] = 0.0
+        return Theorem1Law(self.M, self.gains, self.theta1_hat, self.theta2_hat, self.rho1, self.rho2,
+                           self.J_predict, self.trajectory, cfg, self.delta2)
+
     def native(self):
         """``(law, buffer, finish)`` of :mod:`.native_abi`: :func:`native_law` with this law's
         parameters; ``finish`` copies the last update's signals back to ``out``, ``Y1``, ``φb``, ``Y2``."""
@@ -662,6 +675,10 @@ class FastController(Controller):
             rho2=float(o[O_RHO2]), u1=float(o[O_U1]), u2=o[O_U2:O_U2 + 3], r_fb=o[O_RFB:O_RFB + 3],
             z_fb=o[O_ZFB:O_ZFB + 3],
         )
+
+
+#: the former name of :class:`PaperLaw` (deprecated: named after a technique, not the law)
+FastController = PaperLaw
 
 
 @numba.njit(cache=True)

@@ -17,6 +17,8 @@ the numerator; substituting (32) gives ρ2², which is what is used.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .controller import ControlTerms, GainError, Gains, norm_m
@@ -27,7 +29,38 @@ __all__ = [
     "mismatch_margins",
     "theorem1_constants",
     "lyapunov_bound",
+    "Theorem1Law",
 ]
+
+
+@dataclass(frozen=True, eq=False)
+class Theorem1Law:
+    """What Theorem 1's monitors need of the law that drove a run: the continuous law (7)-(31)
+    with that law's M, gains, estimates θ̂1, θ̂2, bounding functions ρ1, ρ2, J_predict and p_d.
+
+    A law that carries the theorem returns one from ``law.theorem1()`` (the paper's law, in
+    either form: the monitors use the continuous law's definitions); any other returns None.
+    ``cfg`` and ``delta2`` are the compiled kernel's parameters of the continuous form
+    (:func:`uuv_mujoco.paper.fast.control_kernel`, Δ = 0), read as they are, never rebuilt.
+    """
+
+    M: np.ndarray
+    gains: Gains
+    theta1_hat: np.ndarray
+    theta2_hat: np.ndarray
+    rho1: object
+    rho2: object
+    J_predict: np.ndarray
+    trajectory: object
+    cfg: np.ndarray
+    delta2: np.ndarray
+
+    def continuous_law(self, trajectory=None):
+        """The continuous law itself, evaluable row by row (the monitors' Python reference)."""
+        from .fast import PaperLaw
+
+        return PaperLaw(self.M, self.gains, self.theta1_hat, self.theta2_hat, self.rho1, self.rho2,
+                        self.trajectory if trajectory is None else trajectory, dt=None, J_predict=self.J_predict)
 
 
 def lyapunov_V(terms: ControlTerms, J):
