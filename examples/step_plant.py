@@ -32,7 +32,7 @@ def hand_loop(sc):
     spec = sc.plant
     with um.MujocoPlant(sc.vehicle, variant=spec.variant, current=spec.current, timestep=spec.timestep,
                         integrator=spec.integrator, ctrl_limits=sc.limits) as plant:
-        law = sc.controller(plant.vehicle)  # the paper's law from the scenario's tables (a um.PaperController)
+        law = sc.make_controller(plant.vehicle)  # the scenario's law from its registry factory (a um.PaperLaw)
         if callable(getattr(law, "reset", None)):  # um.run calls reset() when a controller has one;
             law.reset()  # the paper's law is stateless and has none
         plant.set_state(sc.initial, 0.0)

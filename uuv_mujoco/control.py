@@ -95,11 +95,8 @@ def is_paper_law(controller) -> bool:
 
 
 def controller_name(controller) -> str:
-    """The name a run reports for ``controller``."""
-    if is_paper_law(controller):
-        form = "continuous" if controller.dt is None else f"discrete-time, Δ = {controller.dt * 1e3:g} ms"
-        return f"paper (7)-(31), {form}"
-    name = getattr(controller, "name", None)
+    """The name a run reports for ``controller``: its ``name``, else its class's."""
+    name = getattr(controller, "name", None)  # the paper's law names itself and its form
     if isinstance(name, str) and name:
         return name
     return type(controller).__qualname__

@@ -1,8 +1,14 @@
-"""Other laws to fly beside the paper's: baselines for "which law to fly".
+"""The laws to fly: the paper's, and baselines for "which law to fly", named by one registry
+(:mod:`uuv_mujoco.laws.registry`: ``paper``, ``nominal``, ``geometric``, ``python``).
 
 =========================================  =====================================================
 module                                     what it is
 =========================================  =====================================================
+:mod:`uuv_mujoco.laws.registry`            name → factory, for scenario files, studies, the env
+                                           and the command line; ``law_theorem(law)``
+:mod:`uuv_mujoco.laws.paper`               the paper's law (7)-(31) from its table (form, gains,
+                                           bounds), the estimates, ρ1, ρ2 and J_predict
+:mod:`uuv_mujoco.laws.python`              a user's ``module:attr`` (:class:`PythonLaw`)
 :mod:`uuv_mujoco.laws.nominal`             the paper's law (7)-(31) with its robust terms off
                                            (ρ1 = ρ2 = 0): same gains, estimates, discrete-time
                                            form and J_predict; ``nominal(controller)``,
@@ -13,13 +19,15 @@ module                                     what it is
                                            ``make_geometric(vehicle, scenario, **gains)``
 =========================================  =====================================================
 
-Both follow the controller protocol (:mod:`uuv_mujoco.control`) and both say ``theorem1 =
-False``: Theorem 1 of the paper is about the law (7)-(31) with its robust terms under (14) and
-(29), which neither is. A scenario file names them as any python controller::
+Nominal and geometric follow the controller protocol (:mod:`uuv_mujoco.control`) and their
+``theorem1()`` is None: Theorem 1 of the paper is about the law (7)-(31) with its robust terms
+under (14) and (29), which neither is. A scenario file names them by kind (or as any python
+controller, ``kind = "python"``, ``object = "uuv_mujoco.laws.geometric:make_geometric"``)::
 
     [controller]
-    kind = "python"
-    object = "uuv_mujoco.laws.geometric:make_geometric"   # or uuv_mujoco.laws.nominal:make_nominal
+    kind = "geometric"          # or "nominal"
+    [controller.params]         # optional: the factory's keywords
+    estimate_fraction = 0.5
 
 Nothing is imported until a submodule is.
 """

@@ -576,6 +576,12 @@ class PaperLawReference:
         """"continuous" (dt None: the law (7)-(31) the paper analyses) or "discrete" (period Δ = dt)."""
         return "continuous" if self.dt is None else "discrete"
 
+    @property
+    def name(self) -> str:
+        """The name a run reports for this law (summaries, figures, recordings)."""
+        form = "continuous" if self.dt is None else f"discrete-time, Δ = {self.dt * 1e3:g} ms"
+        return f"paper (7)-(31), {form}"
+
     def theorem1(self):
         """What Theorem 1's monitors need (:class:`~uuv_mujoco.paper.theorem.Theorem1Law`): this
         law carries the theorem, in either form. A variant that does not (the nominal law)
