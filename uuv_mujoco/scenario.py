@@ -454,8 +454,8 @@ def parse_scenario(doc: dict, source: str = "<dict>", trust_code: bool = False) 
     """
     sc = _parse(doc, source)
     pc = sc.python_controller  # the registry's own laws are the package's code: only python names a user's
-    if pc is not None and not trust_code and names_user_code(pc.ref):
-        raise ScenarioError(untrusted_message(source, pc.ref))
+    if pc is not None and not trust_code and names_user_code(pc.target):
+        raise ScenarioError(untrusted_message(source, pc.target))
     return sc
 
 

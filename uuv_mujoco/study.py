@@ -165,8 +165,8 @@ class Study:
         }
         if self.base.python_controller is not None:
             pc = self.base.python_controller
-            files = _code_files([(pc.ref, pc.where or pc.ref)], pc.search_dir)
-            parts["controller"] = _digest(pc.ref.encode(), json.dumps(files, sort_keys=True).encode())
+            files = _code_files([(pc.target, pc.where or pc.target)], pc.search_dir)
+            parts["controller"] = _digest(pc.target.encode(), json.dumps(files, sort_keys=True).encode())
             parts["controller_files"] = files
         refs = [LAWS.get(c, c) for c in self.controllers if LAWS.get(c, c) is not None]
         if refs:  # the laws compared: the files of their modules and of what those imported
@@ -195,7 +195,7 @@ class Study:
             "base": f"the base scenario {Path(self.base.source).name} changed",
             "model": f"the model files of {vehicle} changed",
             "columns": "the row log's columns changed (this uuv-mujoco writes rows of another form)",
-            "controller": (f"the python controller {pc.ref} changed (its module's source"
+            "controller": (f"the python controller {pc.target} changed (its module's source"
                            f"{_changed_files(old.get('controller_files'), new.get('controller_files'))})"
                            if pc is not None else "the controller changed (the rows are of a python controller, this "
                                                   "base runs the paper's law)"),
@@ -374,7 +374,7 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
         clean[key] = (float(rng[0]), float(rng[1]))
     if "estimate_fraction" in clean and not base.paper_law:
         raise StudyError(f"{path}: [draw] estimate_fraction draws the paper law's estimates, but the base scenario "
-                         f"runs {base.python_controller.ref}")
+                         f"runs {base.law_name()}")
     controllers = _names(doc, "controllers", path, lambda c: c in LAWS or (c.count(":") == 1 and all(c.split(":"))),
                          f"one of {', '.join(LAWS)} or 'module:attr'")
     if controllers and not base.paper_law:
@@ -402,7 +402,7 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
 #: factory's ``module:attr`` (None: the base scenario's paper law): the paper law, its nominal
 #: variant (robust terms off), and the geometric baseline, each built from the same scenario
 #: (the same estimates)
-LAWS = {name: entry.ref for name, entry in _REGISTRY.items() if name != "python"}
+LAWS = {name: entry.factory for name, entry in _REGISTRY.items() if name != "python"}
 
 
 def _names(doc: dict, key: str, path, ok, allowed: str) -> tuple:

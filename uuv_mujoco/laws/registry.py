@@ -42,12 +42,12 @@ class LawSpec:
 @dataclass(frozen=True)
 class LawEntry:
     """One law of the registry: ``build(vehicle, scenario, plant)`` gives a controller of the
-    protocol for one run; ``ref`` is its factory as ``"module:attr"`` (the files a study's
+    protocol for one run; ``factory`` is its factory as ``"module:attr"`` (the files a study's
     fingerprint reads), None for the paper's law (the package's own kernel) and a user's law."""
 
     name: str
     build: Callable
-    ref: str | None = None
+    factory: str | None = None
 
 
 def _paper(vehicle, scenario, plant=None):
@@ -101,9 +101,9 @@ def study_law(name: str, scenario, vehicle, search_dir: str | None = None, where
 
     entry = LAWS.get(name)
     if entry is not None and entry.name != "python":
-        if entry.ref is None:
+        if entry.factory is None:
             return entry.build(vehicle, scenario, None)
-        name = entry.ref  # built as a python law of the package: the same checks, the same objects
+        name = entry.factory  # built as a python law of the package: the same checks, the same objects
     return PythonLaw(target=name, search_dir=search_dir, where=where or repr(name)).build(vehicle, scenario)
 
 
