@@ -231,6 +231,12 @@ class Scenario:
         """θ̂1, θ̂2 of [estimates] (:func:`uuv_mujoco.laws.paper.estimates`)."""
         return _estimates(vehicle, self.estimate_fraction, self.estimate_fractions)
 
+    def bounding_functions(self, vehicle: VehicleParams):
+        """ρ1, ρ2 of [bounds] (:func:`uuv_mujoco.laws.paper.bounding_functions`)."""
+        from .laws.paper import bounding_functions
+
+        return bounding_functions(vehicle, self.bounds, *self.estimates(vehicle))
+
     def controller(self, vehicle: VehicleParams, form: str | None = None, fast: bool = True):
         """Deprecated: the paper's law for this vehicle (:func:`uuv_mujoco.laws.paper.paper_law`)."""
         if not self.paper_law:

@@ -21,7 +21,6 @@ The nominal law (:mod:`uuv_mujoco.laws.nominal`) is this factory with the robust
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,7 +148,3 @@ def parse_paper_table(controller: dict, bounds: dict, fraction: float, source: s
         b.setdefault("B", BOX_B)
     return PaperTable(form=form, gains=gains, bounds=b)
 
-
-def replace_table(table: PaperTable, **changes) -> PaperTable:
-    """``table`` with some of form, gains, bounds changed."""
-    return dataclasses.replace(table, **changes)
