@@ -40,7 +40,8 @@ import time
 
 import numpy as np
 
-from .control import ControllerError, check_controller, controller_name, is_paper_law
+from .control import ControllerError, check_controller, controller_name
+from .laws.registry import law_theorem
 from .loop import LoopSpec, Peaks, RunLog, analytic_loop, native_loop, python_loop, raised
 from .monitors import NOT_APPLICABLE, monitors, monitors_reference
 from .native_law import checked_native
@@ -101,7 +102,7 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
     scenario.check_runnable(kind)  # the scenario checked itself for its own plant; this one may differ
     if controller is not None:
         check_controller(controller)
-        if kind == "analytic" and is_paper_law(controller) and controller.dt is not None:
+        if kind == "analytic" and law_theorem(controller) is not None and controller.dt is not None:
             raise ValueError("the analytic model evaluates the law inside its integrator (continuous time): give it "
                              "the paper's law with dt=None, or run the discrete-time law on the MuJoCo plant")
     t0 = time.perf_counter()
@@ -112,21 +113,24 @@ def run(scenario: Scenario | str, plant: str | None = None, progress=None, sink=
         if sink is not None:
             sink.rows(res.t, res.x, res.u1, res.u2, res.pd)
     res.wall_time_s = time.perf_counter() - t0
-    if len(res.t) and res.paper_law:
+    if len(res.t) and res.theorem is not None:
         with np.errstate(all="ignore"):  # extreme gains give infinite bounds: reported, not warned about
-            res.mon, res.constants = monitors(res.law_obj, res.vehicle, res.t, res.x, scenario.trajectory)
+            res.mon, res.constants = monitors(res.theorem, res.vehicle, res.t, res.x, scenario.trajectory)
     return res
 
 
 def _prepare(ctrl, res_fields: dict) -> None:
-    res_fields["controller"] = controller_name(ctrl)
-    res_fields["paper_law"] = is_paper_law(ctrl)
+    """The run's law, as :class:`RunResult`'s fields (the law itself, the name it gives itself,
+    the theorem it carries: ``law.theorem1()`` or None), then its reset()."""
+    res_fields["law"] = ctrl
+    res_fields["law_name"] = controller_name(ctrl)  # the name the messages use
+    res_fields["theorem"] = law_theorem(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
         try:
             reset()
         except Exception as exc:  # a user's reset(): its error, named
-            err = raised(exc, ctrl, res_fields["controller"], 0.0)
+            err = raised(exc, ctrl, res_fields["law_name"], 0.0)
             if err is exc:
                 raise
             raise ControllerError(f"{err} (in reset())") from exc
@@ -145,7 +149,7 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
         log = RunLog(spec, sc.log_period, sink, block_s)
         native = _native_law(ctrl) if loop != "python" else None
         if loop == "native" and native is None:
-            raise ValueError(f"controller {about['controller']!r} has no compiled form (native()): "
+            raise ValueError(f"controller {about['law_name']!r} has no compiled form (native()): "
                              "it runs in the Python loop (loop='python' or 'auto')")
         unsafe = plant.native_unsafe() if native is not None else ""
         if unsafe:  # MuJoCo's fatal errors are caught only in the Python loop (MujocoPlant.native_unsafe)
@@ -155,14 +159,13 @@ def _run_mujoco(sc: Scenario, progress, sink, block_s, controller=None, loop: st
         if native is not None:
             status, message, tk = native_loop(plant, spec, sc.trajectory, native, log, progress)
         else:
-            status, message, tk = python_loop(plant, spec, sc.trajectory, ctrl, about["controller"], log, progress)
+            status, message, tk = python_loop(plant, spec, sc.trajectory, ctrl, about["law_name"], log, progress)
         if status == "completed" and abs(plant.time - sc.duration) > 1e-9 * max(1.0, sc.duration):
             status = "incomplete"  # cannot happen after Scenario.check_runnable; never claim what did not run
             message = f"the plant reached t = {plant.time:.9g} s, not the duration {sc.duration:g} s"
         res = RunResult(sc, "mujoco", veh, *log.columns(), status, message, **about)
         res.peaks = log.peaks
         res.reached_s = tk
-        res.law_obj = ctrl
         return res
 
 
@@ -189,8 +192,7 @@ def _run_analytic(sc: Scenario, progress, controller=None) -> RunResult:
     ctrl = sc.make_controller(veh, "analytic") if controller is None else controller
     about: dict = {}
     _prepare(ctrl, about)
-    t, xs, u, pd, status, message, reached = analytic_loop(sc, veh, ctrl, about["controller"], progress)
+    t, xs, u, pd, status, message, reached = analytic_loop(sc, veh, ctrl, about["law_name"], progress)
     res = RunResult(sc, "analytic", veh, t, xs, u[:, 0], u[:, 1:], pd, status, message, **about)
     res.reached_s = reached
-    res.law_obj = ctrl
     return res

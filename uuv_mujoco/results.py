@@ -132,7 +132,7 @@ def table_metadata(table) -> dict[str, str]:
 def run_table(res):
     """A run as a ``pyarrow.Table``: :func:`run_columns`, with the scenario, plant, controller
     and status in the schema's metadata."""
-    meta = {"scenario": res.scenario.name, "plant": res.plant, "controller": res.controller,
+    meta = {"scenario": res.scenario.name, "plant": res.plant, "controller": res.law_name,
             "status": res.status, "vehicle": res.vehicle.name}
     return columns_table(run_columns(res), meta)
 
@@ -258,19 +258,34 @@ class RunResult:
     peaks: Peaks | None = None
     #: the last simulated time with a valid state (the log may end earlier)
     reached_s: float | None = None
-    #: the controller that drove the run, as it names itself (:func:`~uuv_mujoco.control.controller_name`)
-    controller: str = ""
-    #: True when that controller is the paper's law, whose Theorem 1 the monitors check
-    paper_law: bool = True
-    #: the controller object itself (not part of the summary)
-    law_obj: object = field(default=None, repr=False, compare=False)
+    #: the law that drove the run (a controller of the protocol; built once, for the run)
+    law: object = field(default=None, repr=False, compare=False)
+    #: the name the law gives itself (:func:`~uuv_mujoco.control.controller_name`): the summary's ``controller``
+    law_name: str = ""
+    #: what Theorem 1's monitors need, from the law (``law.theorem1()``); None: it carries no theorem
+    theorem: object = field(default=None, repr=False, compare=False)
 
     @property
-    def law(self) -> str:
-        """"discrete" or "continuous" for the paper's law; the controller's name otherwise."""
-        if not self.paper_law:
-            return self.controller
-        return "continuous" if self.controller.endswith("continuous") else "discrete"
+    def law_label(self) -> str:
+        """The summary's ``law``: the form ("discrete" or "continuous") of a law carrying Theorem 1
+        (the paper's), the law's name otherwise."""
+        return self.law.form if self.theorem is not None else self.law_name
+
+    # -- former fields, kept as read-only aliases ---------------------------------------------
+    @property
+    def controller(self) -> str:
+        """Deprecated alias of :attr:`law_name`."""
+        return self.law_name
+
+    @property
+    def paper_law(self) -> bool:
+        """Deprecated: True when the law carries Theorem 1 (:attr:`theorem` is not None)."""
+        return self.theorem is not None
+
+    @property
+    def law_obj(self):
+        """Deprecated alias of :attr:`law` (the law object)."""
+        return self.law
 
     def columns(self) -> dict[str, np.ndarray]:
         """The run's arrays by column name (:func:`run_columns`)."""
@@ -324,7 +339,7 @@ class RunResult:
         analytic = self.plant == "analytic"
         final_pd = sc.trajectory.sample(sc.duration)[0]
         pk = self.peaks if self.peaks is not None else Peaks.of(self.u1, self.u2, sc.limits)
-        run = RunInfo(sc.name, self.plant, self.vehicle.name, self.controller, self.law, self.status, self.message,
+        run = RunInfo(sc.name, self.plant, self.vehicle.name, self.law_name, self.law_label, self.status, self.message,
                       None if analytic else sc.plant.timestep, None if analytic else sc.plant.control_period,
                       sc.plant.method if analytic else sc.plant.integrator)
         trk = Tracking(
@@ -346,7 +361,7 @@ class RunResult:
             saturation_fraction=pk.fractions())
         sim = self.reached_s if self.reached_s is not None else (float(self.t[-1]) if len(e) else 0.0)
         timing = Timing(sim, self.wall_time_s, sim / self.wall_time_s if self.wall_time_s > 0 else None)
-        th = verdict(self.mon, self.constants, self.completed) if self.paper_law else None
+        th = verdict(self.mon, self.constants, self.completed) if self.theorem is not None else None
         return RunSections(run, trk, inputs, th, timing)
 
     def summary(self) -> dict:
