@@ -330,7 +330,8 @@ def test_files_naming_code_run_it_only_when_trusted(tmp_path_factory, case):
         assert rc == 1 and "no display" in err and not marker.exists(), (rc, err)
         return
     assert marker.exists(), (rc, err)  # it ran, so it was imported
-    if kind in RUNS and not (kind == "instance" and params):
+    given_params = params and command != "study_controllers"  # a study's controllers list has no params table
+    if kind in RUNS and not (kind == "instance" and given_params):
         assert rc == 0, err
     else:
         assert rc == 2, (rc, out, err)

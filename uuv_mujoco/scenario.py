@@ -616,7 +616,7 @@ def _other_law(doc: dict, source: str) -> LawSpec | None:
     kind = raw.get("kind", "paper") if isinstance(raw, dict) else "paper"
     if kind == "python":
         return LawSpec("python", _python_controller(doc, source))
-    if kind == "paper" or kind not in LAWS:
+    if kind == "paper" or not isinstance(kind, str) or kind not in LAWS:  # a bad kind: _read_table names it
         return None
     where = f"{source}: [controller]"
     unknown = sorted(set(raw) - set(_OWN_LAW_KEYS))
