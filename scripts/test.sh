@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/venv.sh
 set +e
-python -m pytest "$@"
+# every core, one test file per worker (UUV_MUJOCO_TEST_WORKERS=0 runs in this process alone)
+python -m pytest -n "${UUV_MUJOCO_TEST_WORKERS:-auto}" --dist loadfile "$@"
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then
