@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 from pathlib import Path
@@ -9,6 +10,16 @@ from pathlib import Path
 import pytest
 
 from uuv_mujoco.plant.model_file import MODELS_DIR
+
+# The recorder sets mimalloc's options (viz/recording.py ALLOCATOR_OPTIONS) before it first
+# imports rerun; mimalloc reads them once, when rerun's library loads. A test process imports
+# rerun from many places (a test file may import it directly before any recording), so the
+# options are set here, before any of them: tests/test_recorder_memory.py then measures the
+# recorder as a run of the command has it, whatever ran before it in the same worker.
+from uuv_mujoco_viz.recording import ALLOCATOR_OPTIONS  # noqa: E402  (imports no rerun)
+
+for _name, _value in ALLOCATOR_OPTIONS.items():
+    os.environ.setdefault(_name, _value)
 
 
 @pytest.fixture
