@@ -414,13 +414,27 @@ _TRAJ_KEYS = {
 }
 
 
+def _is_number(value) -> bool:
+    """A finite int or float, not a bool (TOML's true and false are not numbers here)."""
+    return isinstance(value, _NUM) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_keys(where: str, raw, allowed, error: type[ScenarioError] = ScenarioError, also=()) -> None:
+    """``raw`` must be a table whose keys are in ``allowed`` (named in that order by the error)
+    or ``also`` (allowed, not named); ``error`` naming ``where`` and the first unknown key."""
+    if not isinstance(raw, dict):
+        raise error(f"{where} must be a table")
+    unknown = sorted(set(raw) - set(allowed) - set(also))
+    if unknown:
+        raise error(f"{where} unknown key {unknown[0]!r}; allowed: {', '.join(allowed)}")
+
+
 def _check_value(where: str, key: str, value, spec):
     typ, _default, check, allowed = spec
     if typ is _NUM:
-        ok = isinstance(value, _NUM) and not isinstance(value, bool) and math.isfinite(value)
+        ok = _is_number(value)
     elif typ is list:
-        ok = isinstance(value, list) and all(
-            isinstance(v, _NUM) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ok = isinstance(value, list) and all(_is_number(v) for v in value)
     else:
         ok = isinstance(value, typ)
     if ok and check is not None:
@@ -436,11 +450,7 @@ def _check_value(where: str, key: str, value, spec):
 def _read_table(doc: dict, table: str | None, spec: dict, src: str) -> dict:
     where = f"{src}: [{table}]" if table else f"{src}:"
     raw = doc if table is None else doc.get(table, {})
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{where} must be a table")
-    unknown = sorted(set(raw) - set(spec) - (set(_TABLES) if table is None else set()))
-    if unknown:
-        raise ScenarioError(f"{where} unknown key {unknown[0]!r}; allowed: {', '.join(spec)}")
+    _check_keys(where, raw, spec, also=_TABLES if table is None else ())
     out = {}
     for key, s in spec.items():
         if key in raw:
@@ -467,16 +477,42 @@ def parse_scenario(doc: dict, source: str = "<dict>", trust_code: bool = False) 
 
 
 def _parse(doc: dict, source: str) -> Scenario:
+    """The scenario of ``doc``, read job by job: the top keys and the vehicle, the law, the
+    tables, then the plant, the trajectory, the initial state, the log period and the limits."""
     top = _read_table(doc, None, _TOP, source)
     vehicle = _vehicle(top["vehicle"], source)
     law = _other_law(doc, source)  # None: the paper's law, whose tables _TABLES checks
-    paper_tables = () if law is None else ("controller", "estimates", "bounds")
+    t = _read_tables(doc, source, paper=law is None)
+    plant = _plant_spec(t["plant"], source)
+    fraction = None
+    if law is None:
+        fraction = t["estimates"]["fraction"]
+        law = LawSpec("paper", parse_paper_table(t["controller"], t["bounds"], fraction, source, ScenarioError))
+    return Scenario(
+        name=top["name"], description=top["description"], vehicle=vehicle, duration=top["duration"],
+        plant=plant, law=law, estimate_fraction=fraction,
+        trajectory=_trajectory(t["trajectory"], top["duration"], source), initial=_initial(t["initial"], source),
+        settle_band_m=t["metrics"]["settle_band_m"],
+        log_period=_log_period(t["metrics"], plant, top["duration"], source),
+        source=source, limits=_limits(t["limits"], vehicle, source),
+    )
+
+
+def _read_tables(doc: dict, source: str, paper: bool) -> dict:
+    """Every table of :data:`_TABLES` read and checked (:func:`_read_table`), each required one
+    present; without the paper's law (``paper`` False) its tables ([controller], [estimates],
+    [bounds]) are left to its own reader."""
+    paper_tables = () if paper else ("controller", "estimates", "bounds")
     for table in _TABLES:
         if table not in doc and table not in _OPTIONAL_TABLES and table not in paper_tables:
             raise ScenarioError(f"{source}: missing table [{table}]")
-    t = {name: _read_table(doc, name, spec, source) for name, spec in _TABLES.items() if name not in paper_tables}
+    return {name: _read_table(doc, name, spec, source) for name, spec in _TABLES.items() if name not in paper_tables}
 
-    pl = t["plant"]
+
+def _plant_spec(pl: dict, source: str) -> PlantSpec:
+    """[plant]: a control period that is a whole number of timesteps (default one), a current
+    only on the fluid variant, and the analytic model in its exact variant only."""
+    pl = dict(pl)
     pl.setdefault("control_period", pl["timestep"])
     ratio = pl["control_period"] / pl["timestep"]
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -487,14 +523,13 @@ def _parse(doc: dict, source: str) -> Scenario:
         raise ScenarioError(f"{source}: [plant] current = {list(pl['current'])}: a current needs variant = 'fluid'")
     if pl["kind"] == "analytic" and pl["variant"] != "exact":
         raise ScenarioError(f"{source}: [plant] variant = {pl['variant']!r}: the analytic model is 'exact' only")
-    plant = PlantSpec(**pl)
+    return PlantSpec(**pl)
 
-    fraction = None
-    if law is None:
-        fraction = t["estimates"]["fraction"]
-        law = LawSpec("paper", parse_paper_table(t["controller"], t["bounds"], fraction, source, ScenarioError))
 
-    tr = dict(t["trajectory"])
+def _trajectory(table: dict, duration: float, source: str):
+    """[trajectory]: the keys of its kind only (a centre of 2 numbers for the lawnmower, 3 for the
+    helix), built from :data:`~uuv_mujoco.paper.trajectory.TRAJECTORIES` and finite over the run."""
+    tr = dict(table)
     kind = tr.pop("kind")
     wrong = sorted(set(tr) - set(_TRAJ_KEYS[kind]))
     if wrong:
@@ -509,18 +544,25 @@ def _parse(doc: dict, source: str) -> Scenario:
         trajectory = TRAJECTORIES[kind](**tr)
     except ValueError as exc:
         raise ScenarioError(f"{source}: [trajectory] {exc}") from None
-    _check_trajectory(trajectory, top["duration"], f"{source}: [trajectory] kind = {kind!r}")
+    _check_trajectory(trajectory, duration, f"{source}: [trajectory] kind = {kind!r}")
+    return trajectory
 
-    ini = t["initial"]
+
+def _initial(ini: dict, source: str) -> State:
+    """[initial]: the state at t = 0 (p, q, v, ω), checked by :class:`~uuv_mujoco.paper.dynamics.State`."""
     try:
-        initial = State(p=np.array(ini["position"]), q=np.array(ini["quaternion"]), v=np.array(ini["velocity"]),
-                        w=np.array(ini["angular_velocity"]))
+        return State(p=np.array(ini["position"]), q=np.array(ini["quaternion"]), v=np.array(ini["velocity"]),
+                     w=np.array(ini["angular_velocity"]))
     except StateError as exc:
         raise ScenarioError(f"{source}: [initial] {exc}") from None
 
-    log_period = t["metrics"].get("log_period", max(1, round(0.01 / plant.control_period)) * plant.control_period)
+
+def _log_period(metrics: dict, plant: PlantSpec, duration: float, source: str) -> float:
+    """[metrics] log_period (s): a whole number of control periods, at most :data:`MAX_STEPS`
+    of them; by default the multiple of the control period nearest 0.01 s (at least one)."""
+    log_period = metrics.get("log_period", max(1, round(0.01 / plant.control_period)) * plant.control_period)
     ratio = log_period / plant.control_period
-    if log_period > top["duration"] and not ratio <= MAX_STEPS:  # (1e300: numba's int64 would overflow)
+    if log_period > duration and not ratio <= MAX_STEPS:  # (1e300: numba's int64 would overflow)
         raise ScenarioError(
             f"{source}: [metrics] log_period = {log_period}: at most {MAX_STEPS:.0e} control periods "
             f"({MAX_STEPS * plant.control_period:g} s), more than a run may take")
@@ -528,33 +570,33 @@ def _parse(doc: dict, source: str) -> Scenario:
         raise ScenarioError(
             f"{source}: [metrics] log_period = {log_period}: must be a positive multiple of control_period = "
             f"{plant.control_period}")
-    lim = dict(t["limits"])
+    return log_period
+
+
+def _limits(table: dict, vehicle: str, source: str) -> tuple | None:
+    """[limits]: (lo, hi) of (u1, u2x, u2y, u2z), the vehicle file's (``vehicle = true``) with
+    ``u1_N`` and ``u2_Nm`` overriding them per input; None when the table asks for none."""
+    lim = dict(table)
     from_vehicle = lim.pop("vehicle", False)
-    limits = None
-    if lim or from_vehicle:
-        inf = math.inf
-        lo, hi = [-inf] * 4, [inf] * 4
-        if from_vehicle:  # the vehicle file's, then the explicit keys override per input
-            try:
-                own = vehicle_limits(vehicle)
-            except ModelFileError as exc:
-                raise ScenarioError(f"{source}: [limits] vehicle = true: {exc}") from None
-            if own is None:
-                raise ScenarioError(f"{source}: [limits] vehicle = true: the vehicle file {vehicle} has no limits "
-                                    "(<numeric name=\"limit_u1\"> or \"limit_u2\" in its <custom>)")
-            lo, hi = list(own[0]), list(own[1])
-        if "u1_N" in lim:
-            lo[0], hi[0] = lim["u1_N"]
-        if "u2_Nm" in lim:
-            u2 = lim["u2_Nm"]
-            lo[1:], hi[1:] = [-v for v in u2], list(u2)
-        limits = (tuple(lo), tuple(hi))
-    return Scenario(
-        name=top["name"], description=top["description"], vehicle=vehicle, duration=top["duration"],
-        plant=plant, law=law, estimate_fraction=fraction,
-        trajectory=trajectory, initial=initial, settle_band_m=t["metrics"]["settle_band_m"], log_period=log_period,
-        source=source, limits=limits,
-    )
+    if not (lim or from_vehicle):
+        return None
+    inf = math.inf
+    lo, hi = [-inf] * 4, [inf] * 4
+    if from_vehicle:  # the vehicle file's, then the explicit keys override per input
+        try:
+            own = vehicle_limits(vehicle)
+        except ModelFileError as exc:
+            raise ScenarioError(f"{source}: [limits] vehicle = true: {exc}") from None
+        if own is None:
+            raise ScenarioError(f"{source}: [limits] vehicle = true: the vehicle file {vehicle} has no limits "
+                                "(<numeric name=\"limit_u1\"> or \"limit_u2\" in its <custom>)")
+        lo, hi = list(own[0]), list(own[1])
+    if "u1_N" in lim:
+        lo[0], hi[0] = lim["u1_N"]
+    if "u2_Nm" in lim:
+        u2 = lim["u2_Nm"]
+        lo[1:], hi[1:] = [-v for v in u2], list(u2)
+    return (tuple(lo), tuple(hi))
 
 
 def _check_trajectory(trajectory, duration: float, where: str) -> None:

@@ -82,7 +82,7 @@ from .laws.paper import box_bounds
 from .laws.registry import LAWS as _REGISTRY
 from .laws.registry import LawSpec
 from .outputs import OutputLink, open_output
-from .scenario import Scenario, ScenarioError, load_scenario, read_toml
+from .scenario import Scenario, ScenarioError, _check_keys, _is_number, load_scenario, read_toml
 
 __all__ = ["Study", "load_study", "builtin_studies", "draw_scenario", "run_row", "run_study", "COLUMNS",
            "StudyError", "STUDY_DIR", "MAX_RUNS", "MAX_SEED", "available_cores"]
@@ -295,18 +295,38 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
     ``trust_code``: a study whose base scenario or ``controllers`` name Python code (other than
     the package's own laws) is refused unless it is True (``--trust-code``); nothing is imported
     while the file is read (:func:`~uuv_mujoco.scenario.load_scenario`)."""
+    path = _study_path(path)
+    doc = read_toml(path, "study", StudyError)
+    n, seed = _read_counts(doc, path, runs)
+    base = _base_scenario(doc, path, trust_code)
+    clean = _draws(doc, path, base)
+    controllers, limits = _variant_names(doc, path, base, trust_code)
+    if n * max(1, len(controllers)) * max(1, len(limits)) > MAX_RUNS:
+        raise StudyError(f"{path}: runs × controllers × limits is more than {MAX_RUNS:_} rows")
+    return Study(name=doc["name"], base=base, runs=n, seed=seed, draw=clean, source=str(path),
+                 controllers=controllers, limits=limits)
+
+
+#: the keys of a study file
+_STUDY_KEYS = ("base", "controllers", "draw", "duration", "limits", "name", "runs", "seed", "timestep")
+
+
+def _study_path(path: str | Path) -> Path:
+    """The file of a built-in study's name, or ``path`` if it is a .toml file."""
     builtins = builtin_studies()
     if isinstance(path, str) and path in builtins:
-        path = builtins[path]
-    else:
-        name, path = path, Path(path)
-        if path.suffix != ".toml":
-            raise StudyError(f"{str(name)!r} is neither a built-in study ({', '.join(builtins)}) nor a .toml file")
-    doc = read_toml(path, "study", StudyError)
-    allowed = {"name", "base", "runs", "seed", "duration", "timestep", "draw", "controllers", "limits"}
-    unknown = sorted(set(doc) - allowed)
-    if unknown:
-        raise StudyError(f"{path}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+        return builtins[path]
+    name, path = path, Path(path)
+    if path.suffix != ".toml":
+        raise StudyError(f"{str(name)!r} is neither a built-in study ({', '.join(builtins)}) nor a .toml file")
+    return path
+
+
+def _read_counts(doc: dict, path: Path, runs: int | None) -> tuple[int, int]:
+    """The study's keys known (:func:`~uuv_mujoco.scenario._check_keys`) and the required ones
+    there; a non-empty name; the runs (``runs`` overriding the file's, at most :data:`MAX_RUNS`)
+    and the seed (in [0, :data:`MAX_SEED`])."""
+    _check_keys(f"{path}:", doc, _STUDY_KEYS, StudyError)
     for key in ("name", "base", "runs", "seed"):
         if key not in doc:
             raise StudyError(f"{path}: missing key {key!r}")
@@ -322,6 +342,13 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
     if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED):
         raise StudyError(f"{path}: seed = {_toml(seed)}: must be an integer in [0, 2**63 - 1] (the table stores it "
                          "as int64)")
+    return n, seed
+
+
+def _base_scenario(doc: dict, path: Path, trust_code: bool) -> Scenario:
+    """The base scenario (a built-in name, or a file relative to the study's), read by
+    :func:`~uuv_mujoco.scenario.load_scenario`, with the study's duration and timestep; the
+    scenario's own checks (:meth:`~uuv_mujoco.scenario.Scenario.check_runnable`) judge the result."""
     base_ref = doc["base"]
     if not isinstance(base_ref, str):
         from .scenario import builtin_scenarios
@@ -336,10 +363,8 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
         raise StudyError(f"{path}: base = {_toml(doc['base'])}: {exc}") from None
     plant = base.plant
     for key in ("timestep", "duration"):
-        if key in doc:
-            v = doc[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise StudyError(f"{path}: {key} = {_toml(v)}: must be a positive, finite number of seconds")
+        if key in doc and not (_is_number(doc[key]) and doc[key] > 0):
+            raise StudyError(f"{path}: {key} = {_toml(doc[key])}: must be a positive, finite number of seconds")
     try:  # one replacement: the scenario checks the duration against the new control period
         if "timestep" in doc:
             dt = float(doc["timestep"])
@@ -353,29 +378,36 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
         raise StudyError(f"{path}: {given}: {exc}") from None
     if plant.kind != "mujoco":
         raise StudyError(f"{path}: the base scenario's plant must be 'mujoco' (studies draw currents and noise)")
+    return base
+
+
+#: the draws whose ``lo`` must be positive, not only ≥ 0
+_POSITIVE_DRAWS = ("estimate_fraction", "u1_limit_N", "u2_limit_Nm")
+
+
+def _draws(doc: dict, path: Path, base: Scenario) -> dict:
+    """[draw]: its keys known (:func:`~uuv_mujoco.scenario._check_keys`), each a range [lo, hi]
+    of finite numbers with 0 ≤ lo ≤ hi (lo > 0 for :data:`_POSITIVE_DRAWS`); estimates drawn
+    only for the paper's law."""
     draw = doc.get("draw", {})
-    if not isinstance(draw, dict):
-        raise StudyError(f"{path}: [draw] must be a table")
-    bad = sorted(set(draw) - set(_DRAW_KEYS))
-    if bad:
-        raise StudyError(f"{path}: [draw] unknown key {bad[0]!r}; allowed: {', '.join(_DRAW_KEYS)}")
+    _check_keys(f"{path}: [draw]", draw, _DRAW_KEYS, StudyError)
     clean = {}
     for key, rng in draw.items():
-        ok = (isinstance(rng, list) and len(rng) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                              and math.isfinite(v) for v in rng) and rng[0] <= rng[1])
-        if ok and key == "estimate_fraction":
-            ok = rng[0] > 0.0
-        elif ok:
-            ok = rng[0] >= 0.0
-        if ok and key in ("u1_limit_N", "u2_limit_Nm"):
-            ok = rng[0] > 0.0
+        ok = (isinstance(rng, list) and len(rng) == 2 and all(_is_number(v) for v in rng) and rng[0] <= rng[1]
+              and (rng[0] > 0.0 if key in _POSITIVE_DRAWS else rng[0] >= 0.0))
         if not ok:
             raise StudyError(f"{path}: [draw] {key} = {_toml(rng)}: must be [lo, hi] with 0 ≤ lo ≤ hi"
-                             + (" and lo > 0" if key in ("estimate_fraction", "u1_limit_N", "u2_limit_Nm") else ""))
+                             + (" and lo > 0" if key in _POSITIVE_DRAWS else ""))
         clean[key] = (float(rng[0]), float(rng[1]))
     if "estimate_fraction" in clean and not base.paper_law:
         raise StudyError(f"{path}: [draw] estimate_fraction draws the paper law's estimates, but the base scenario "
                          f"runs {base.law_name()}")
+    return clean
+
+
+def _variant_names(doc: dict, path: Path, base: Scenario, trust_code: bool) -> tuple[tuple, tuple]:
+    """``controllers`` (the registry's laws or trusted ``module:attr``, for a base running the
+    paper's law) and ``limits`` ("none", "vehicle": the vehicle file must have limits)."""
     controllers = _names(doc, "controllers", path, lambda c: c in LAWS or (c.count(":") == 1 and all(c.split(":"))),
                          f"one of {', '.join(LAWS)} or 'module:attr'")
     if controllers and not base.paper_law:
@@ -393,10 +425,7 @@ def load_study(path: str | Path, runs: int | None = None, trust_code: bool = Fal
 
         if vehicle_limits(base.vehicle) is None:
             raise StudyError(f"{path}: limits = {_toml(list(limits))}: the vehicle file {base.vehicle} has no limits")
-    if n * max(1, len(controllers)) * max(1, len(limits)) > MAX_RUNS:
-        raise StudyError(f"{path}: runs × controllers × limits is more than {MAX_RUNS:_} rows")
-    return Study(name=doc["name"], base=base, runs=n, seed=seed, draw=clean, source=str(path),
-                 controllers=controllers, limits=limits)
+    return controllers, limits
 
 
 #: the laws a study can name, from the registry (:mod:`uuv_mujoco.laws.registry`), each with its
