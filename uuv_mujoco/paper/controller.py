@@ -336,39 +336,31 @@ class PaperLawReference:
         d = self.gains.delta1
         return np.array([x[0], -x[2] / d, x[1] / d])
 
-    def terms(self, t, p, q, v, w, sample: TrajectorySample | None = None) -> ControlTerms:
+    def _errors(self, traj: TrajectorySample, Rt, p, v):
+        """e_p = Rᵀ(p − p_d) (7), e_v = Mv − Rᵀṗ_d (9), r = e_v + αe_p + δ (11), body frame.
+
+        Returns ep, ev, r and a1, a2, a3 = Rᵀṗ_d, Rᵀp̈_d, Rᵀp⃛_d (the reference in the body frame).
+        """
         G = self.gains
-        M = self.M
-        Mi = 1.0 / M
-        alpha, sigma = G.alpha, G.sigma
-        sq = np.sqrt(sigma)
-        traj = sample if sample is not None else self.trajectory(t)
-        R = rotation(np.asarray(q, float))
-        Rt = R.T
-        p = np.asarray(p, float)
-        v = np.asarray(v, float)
-        w = np.asarray(w, float)
         delta = np.array([G.delta1, 0.0, 0.0])
-        # errors (7), (9), (11)
         ep = Rt @ (p - traj.pd)
         a1 = Rt @ traj.dpd
         a2 = Rt @ traj.ddpd
         a3 = Rt @ traj.dddpd
-        ev = M * v - a1
-        r = ev + alpha * ep + delta
-        Y1 = regressor_Y1(v)
-        th1 = self.theta1_hat
-        # bounding-function arguments (22)
-        nvs = norm_s(v, sigma)
-        nvm = nvs - sq
-        nrs = norm_s(r, sigma)
-        nrm = nrs - sq
-        rho1_s, drho1_s = self.rho1.value_and_slope(nvs)
-        rho1_m, drho1_m = self.rho1.value_and_slope(nvm)
-        rho1_v = self.rho1.value_and_slope(float(np.sqrt(v @ v)))[0]
-        N = rho1_s * rho1_s
+        ev = self.M * v - a1
+        r = ev + G.alpha * ep + delta
+        return ep, ev, r, a1, a2, a3
+
+    def _r_feedback(self, r, Mi_ep, N, rho1_m, nrm):
+        """The r feedback of (21), k_r r_fb + ρ1²(‖v‖_s) r_fb / (ρ1(‖v‖_m)‖r_fb‖_m + ε1) = K r_fb,
+        with its bounding arguments of (22): r_fb = r (continuous law) or r⁺ (discrete-time form).
+
+        Returns r_fb, Dn = ρ1(‖v‖_m)‖r_fb‖_m + ε1 and K = k_r + ρ1²(‖v‖_s)/Dn.
+        """
+        G = self.gains
+        sigma = G.sigma
+        sq = np.sqrt(sigma)
         dt = self.dt
-        Mi_ep = Mi * ep
         if dt is None:
             # (21): the r feedback k_r r + ρ1²(‖v‖_s) r / (ρ1(‖v‖_m)‖r‖_m + ε1)
             r_fb = r
@@ -384,13 +376,19 @@ class PaperLawReference:
             # ‖r⁺‖_m as the solve uses it, without cancellation: s²/(√(s² + σ) + √σ)
             Dn = rho1_m * (s_plus * s_plus / (np.sqrt(s_plus * s_plus + sigma) + sq)) + G.eps1
             K = G.kr + N / Dn
-        # the bracket of (21): X, so that ū1 = B_μ⁻¹ X
-        X = -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi_ep + Y1 @ th1 - K * r_fb
-        ubar1 = self._bmu_inv(X)
-        u1 = ubar1[0] + w[0]  # (18)
-        z = np.array([w[0], w[1] - ubar1[1], w[2] - ubar1[2]])  # (20)
+        return r_fb, Dn, K
 
-        # Time derivative of X along the dynamics: linear in v̇, no ω̇ (27).
+    def _phi(self, w, v, u1, ep, a1, a2, a3, Y1, r_fb, K, Dn, N, nvs, rho1_s, drho1_s, rho1_m, drho1_m):
+        """φa, φb of (27): the time derivative of X = B_μ ū1 along the dynamics (5), linear in
+        v̇ (no ω̇), Ẋ = φa + φb θ1 with v̇ = a0 − M⁻¹ Y1 θ1, a0 = M⁻¹(−S(ω)Mv + B1 u1).
+        """
+        G = self.gains
+        M = self.M
+        Mi = 1.0 / M
+        alpha, sigma = G.alpha, G.sigma
+        sq = np.sqrt(sigma)
+        dt = self.dt
+        th1 = self.theta1_hat
         dep = -_cross(w, ep) + v - a1
         da1 = -_cross(w, a1) + a2
         da2 = -_cross(w, a2) + a3
@@ -433,9 +431,11 @@ class PaperLawReference:
         L = np.column_stack([dX(e) - x0 for e in np.eye(3)])
         phi_a = x0 + L @ a0
         phi_b = L @ (-(Mi[:, None] * Y1))
+        return phi_a, phi_b
 
-        # Y2 of (28): Y2 θ2 = −S(ω)Jω − g(ω)ω − J B_z ū̇1
-        d1 = G.delta1
+    def _regressor_Y2(self, w, phi_a, phi_b) -> np.ndarray:
+        """Y2 of (28), 3 × 23: Y2 θ2 = −S(ω)Jω − g(ω)ω − J B_z ū̇1, with ū̇1 from φa, φb (27)."""
+        d1 = self.gains.delta1
         Y2 = np.zeros((3, N_THETA2))
         w1, w2, w3 = w
         Y2[:, 0] = [0.0, -w3 * w1, w1 * w2]
@@ -448,8 +448,18 @@ class PaperLawReference:
         Y2[1, 10:16] = phi_b[2] / d1
         Y2[2, 16] = -phi_a[1] / d1
         Y2[2, 17:23] = -phi_b[1] / d1
+        return Y2
 
-        rho2 = self.rho2.value(Y2)
+    def _u2(self, v, r, z, Y2, rho2):
+        """The z-loop: u2 of (31), with the z feedback at z (continuous law) or z⁺ (discrete-time form).
+
+        Returns u2 and z_fb.
+        """
+        G = self.gains
+        M = self.M
+        sigma = G.sigma
+        dt = self.dt
+        d1 = G.delta1
         bmu_t_r = np.array([r[0], -d1 * r[2], d1 * r[1]])  # B_μᵀ r
         if dt is None:
             z_fb = z
@@ -468,6 +478,48 @@ class PaperLawReference:
             - bmu_t_r
             - rho2 * rho2 * z_fb / (rho2 * nzm + G.eps2)
         )  # (31)
+        return u2, z_fb
+
+    def terms(self, t, p, q, v, w, sample: TrajectorySample | None = None) -> ControlTerms:
+        """Every signal of (7)-(31) at one state: errors (7)-(11), ū1 and u1 (12)-(21), z (20),
+        φa, φb (27), Y2 (28), u2 (31). ``sample``: the reference at t (default ``trajectory(t)``)."""
+        G = self.gains
+        M = self.M
+        Mi = 1.0 / M
+        alpha, sigma = G.alpha, G.sigma
+        sq = np.sqrt(sigma)
+        traj = sample if sample is not None else self.trajectory(t)
+        R = rotation(np.asarray(q, float))
+        Rt = R.T
+        p = np.asarray(p, float)
+        v = np.asarray(v, float)
+        w = np.asarray(w, float)
+        # errors (7), (9), (11)
+        ep, ev, r, a1, a2, a3 = self._errors(traj, Rt, p, v)
+        Y1 = regressor_Y1(v)
+        th1 = self.theta1_hat
+        # bounding-function arguments (22)
+        nvs = norm_s(v, sigma)
+        nvm = nvs - sq
+        nrs = norm_s(r, sigma)
+        nrm = nrs - sq
+        rho1_s, drho1_s = self.rho1.value_and_slope(nvs)
+        rho1_m, drho1_m = self.rho1.value_and_slope(nvm)
+        rho1_v = self.rho1.value_and_slope(float(np.sqrt(v @ v)))[0]
+        N = rho1_s * rho1_s
+        Mi_ep = Mi * ep
+        r_fb, Dn, K = self._r_feedback(r, Mi_ep, N, rho1_m, nrm)
+        # the bracket of (21): X, so that ū1 = B_μ⁻¹ X
+        X = -alpha * Mi * ev + a2 - alpha * (Mi - 1.0) * a1 - Mi_ep + Y1 @ th1 - K * r_fb
+        ubar1 = self._bmu_inv(X)
+        u1 = ubar1[0] + w[0]  # (18)
+        z = np.array([w[0], w[1] - ubar1[1], w[2] - ubar1[2]])  # (20)
+        # Time derivative of X along the dynamics: linear in v̇, no ω̇ (27).
+        phi_a, phi_b = self._phi(w, v, u1, ep, a1, a2, a3, Y1, r_fb, K, Dn, N, nvs, rho1_s, drho1_s, rho1_m,
+                                 drho1_m)
+        Y2 = self._regressor_Y2(w, phi_a, phi_b)  # (28)
+        rho2 = self.rho2.value(Y2)
+        u2, z_fb = self._u2(v, r, z, Y2, rho2)  # (31)
         return ControlTerms(
             ep=ep, ev=ev, r=r, ubar1=ubar1, z=z, Y1=Y1, phi_a=phi_a, phi_b=phi_b, Y2=Y2,
             rho1_s=float(rho1_s), rho1_m=float(rho1_m), rho1_v=float(rho1_v), rho2=rho2, u1=float(u1), u2=u2,
