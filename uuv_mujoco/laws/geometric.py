@@ -230,30 +230,28 @@ def _rotation(q):
     return R
 
 
-@numba.njit(cache=True)
-def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
-    """The law of the module docstring at one state; writes ``out`` (``out[O_STEER]`` the mode
-    after this update). ``steering``: the mode before it (used only with the hold on).
-    ``ref``: (4, 3) p_d, ṗ_d, p̈_d, p⃛_d, or (5, 3) with p⁗_d."""
-    M = cfg[C_M:C_M + 3]
-    Jh = cfg[C_J:C_J + 3]
-    kx, kv, kR, kW, F0, F1 = cfg[C_KX], cfg[C_KV], cfg[C_KR], cfg[C_KW], cfg[C_F0], cfg[C_F1]
-    m1 = M[0]
-    R = _rotation(q)
-    e1 = np.array([1.0, 0.0, 0.0])
-    snap = ref[4] if ref.shape[0] > 4 else np.zeros(3)  # (A2)
-    # damping D = ĥ(v)v (45) and its first two derivatives in v, per axis
+@numba.njit(cache=True, inline="always")
+def _damping_rates(h, v):
+    """D = ĥ(v)v (45) and its first two derivatives in v, per axis: D, ∂D/∂v, ∂²D/∂v²."""
     D, D1, D2 = np.empty(3), np.empty(3), np.empty(3)
     D[0], D[1], D[2] = damping(h, v[0], v[1], v[2])
     for i in range(3):
         lin, quad = h[2 * i], h[2 * i + 1]
         D1[i] = lin + 2.0 * quad * abs(v[i])
         D2[i] = 2.0 * quad * (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
+    return D, D1, D2
+
+
+@numba.njit(cache=True, inline="always")
+def _force(ref, p, R, v, w, M, kx, kv, cp, D, D1, D2, snap):
+    """The errors e_x, e_v, the desired force F (Lee's (15) with the drift of (5) cancelled), the
+    thrust u1 = F·b1 and Ḟ, F̈ along the estimated model with this u1 and ω̇ = 0 (A1, A2)."""
+    m1 = M[0]
+    e1 = np.array([1.0, 0.0, 0.0])
     Mv = M * v
     # errors, drift accelerations (body), force (F), thrust
     ex = p - ref[0]
     ev = R @ v - ref[1]
-    cp = cfg[C_COUP]
     c = _cross(w, v) - _cross(w, Mv) / M  # added-mass coupling C(v)ω
     d = -D / M  # damping
     F = -kx * ex - kv * ev + m1 * ref[2] - m1 * (R @ (cp * c + d))
@@ -281,9 +279,15 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
     ddev = R @ jerk_b - ref[3]
     dda = cp * ddc + ddd
     ddF = -kx * dev - kv * ddev + m1 * snap - m1 * (R @ (_cross(w, _cross(w, a)) + 2.0 * _cross(w, da) + dda))
-    # mode: steer (b1d = σF/‖F‖) or hold (b1d = b1, Ω_d = Ω̇_d = 0)
+    return ex, ev, F, dF, ddF, b1, u1
+
+
+@numba.njit(cache=True, inline="always")
+def _desired_direction(F, dF, ddF, u1, R, b1, hold, F0, F1, steering):
+    """The mode, steer (b1d = σF/‖F‖) or hold (b1d = b1, Ω_d = Ω̇_d = 0) (G8), and R_d with the
+    rows b1d, ḃ1d, b̈1d, Ω_d, Ω̇_d (:func:`desired_attitude`, the feed-forward faded by (A4))."""
     n = math.sqrt(_dot(F, F))
-    if cfg[C_HOLD] > 0.0:
+    if hold > 0.0:
         if steering and n < F0:
             steering = False
         elif not steering and n > F1:
@@ -305,7 +309,13 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
     else:
         Rd[:, :] = R
         bw[0] = b1
-    Wd, dWd = bw[3], bw[4]
+    return steering, Rd, bw
+
+
+@numba.njit(cache=True, inline="always")
+def _torque(R, Rd, v, w, Wd, dWd, M, Jh, g, kR, kW):
+    """e_R, e_Ω (Lee's (10), (11)) and the moment u2 (Lee's (16)) with Ĵ, ĝ(ω)ω and the added-mass
+    moment v × Mv of (5) cancelled."""
     eR, eW = attitude_errors(R, Rd, w, Wd)
     RtRd = R.T @ Rd
     wd_b = RtRd @ Wd
@@ -313,7 +323,25 @@ def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
     gw = np.empty(3)
     for i in range(3):
         gw[i] = (g[2 * i] + g[2 * i + 1] * abs(w[i])) * w[i]
-    u2 = -kR * eR - kW * eW + _cross(w, Jh * w) - Jh * (_cross(w, wd_b) - dwd_b) + gw + _cross(v, Mv)
+    u2 = -kR * eR - kW * eW + _cross(w, Jh * w) - Jh * (_cross(w, wd_b) - dwd_b) + gw + _cross(v, M * v)
+    return eR, eW, u2
+
+
+@numba.njit(cache=True)
+def geometric_kernel(ref, p, q, v, w, cfg, h, g, steering, out):
+    """The law of the module docstring at one state; writes ``out`` (``out[O_STEER]`` the mode
+    after this update). ``steering``: the mode before it (used only with the hold on).
+    ``ref``: (4, 3) p_d, ṗ_d, p̈_d, p⃛_d, or (5, 3) with p⁗_d."""
+    M = cfg[C_M:C_M + 3]
+    Jh = cfg[C_J:C_J + 3]
+    kx, kv, kR, kW, F0, F1 = cfg[C_KX], cfg[C_KV], cfg[C_KR], cfg[C_KW], cfg[C_F0], cfg[C_F1]
+    R = _rotation(q)
+    snap = ref[4] if ref.shape[0] > 4 else np.zeros(3)  # (A2)
+    D, D1, D2 = _damping_rates(h, v)
+    ex, ev, F, dF, ddF, b1, u1 = _force(ref, p, R, v, w, M, kx, kv, cfg[C_COUP], D, D1, D2, snap)
+    steering, Rd, bw = _desired_direction(F, dF, ddF, u1, R, b1, cfg[C_HOLD], F0, F1, steering)
+    Wd, dWd = bw[3], bw[4]
+    eR, eW, u2 = _torque(R, Rd, v, w, Wd, dWd, M, Jh, g, kR, kW)
     out[O_EX:O_EX + 3] = ex
     out[O_EV:O_EV + 3] = ev
     out[O_F:O_F + 3] = F
