@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from uuv_mujoco.plant.model_file import MODELS_DIR, VEHICLES, compile_scene, load_vehicle
+from uuv_mujoco.plant.model_file import MODELS_DIR, VEHICLES, compile_scene, load_vehicle, plain_mujoco_velocity
 
 # Published totals (vehicles.md, the models' READMEs): M = m_RB + m_A, J = J_RB + J_A.
 PUBLISHED = {
@@ -49,10 +49,9 @@ def test_plain_mujoco_is_not_the_vehicle_and_the_files_say_so(vehicle):
     from uuv_mujoco.plant.mujoco_plant import MujocoPlant
 
     model = compile_scene(vehicle)
-    data = mujoco.MjData(model)
-    data.ctrl[model.actuator("u1").id] = 20.0
-    mujoco.mj_step(model, data, 6000)  # 60 s; this data is not a plant's: the callback leaves it alone
-    plain = float(np.linalg.norm(data.qvel[:3]))
+    qvel, steps = plain_mujoco_velocity(vehicle, 20.0, 60.0)  # data of its own: the callback leaves it alone
+    assert steps == 6000
+    plain = float(np.linalg.norm(qvel[:3]))
     with MujocoPlant(vehicle) as plant:
         plant.step(20.0, np.zeros(3), nstep=6000)
         damped = float(np.linalg.norm(plant.state.v))

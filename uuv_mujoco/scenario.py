@@ -665,14 +665,21 @@ def _other_law(doc: dict, source: str) -> LawSpec | None:
     if unknown:
         raise ScenarioError(f"{where} {unknown[0]} is not a key of kind = {kind!r}; allowed: {', '.join(_OWN_LAW_KEYS)}"
                             f" (its parameters go in [controller.params])")
+    params = _own_params(doc, raw, source, kind, " (give estimate_fraction in [controller.params])")
+    return LawSpec(kind, params)
+
+
+def _own_params(doc: dict, raw: dict, source: str, kind: str, hint: str = "") -> dict:
+    """``[controller.params]`` of a law other than the paper's (a table, or none), and the paper's
+    own tables ``[estimates]``, ``[bounds]`` refused beside it (``hint``: what to give instead)."""
     params = raw.get("params", {})
     if not isinstance(params, dict):
-        raise ScenarioError(f"{where} params must be a table ([controller.params]), got {params!r}")
+        raise ScenarioError(f"{source}: [controller] params must be a table ([controller.params]), got {params!r}")
     for table in ("estimates", "bounds"):
         if table in doc:
             raise ScenarioError(f"{source}: [{table}] belongs to the paper's law; a scenario with [controller] "
-                                f"kind = {kind!r} leaves it out (give estimate_fraction in [controller.params])")
-    return LawSpec(kind, dict(params))
+                                f"kind = {kind!r} leaves it out{hint}")
+    return dict(params)
 
 
 def _python_controller(doc: dict, source: str) -> PythonLaw:
@@ -687,18 +694,12 @@ def _python_controller(doc: dict, source: str) -> PythonLaw:
     ref = raw.get("object")
     if not isinstance(ref, str):
         raise ScenarioError(f"{where} object = {ref!r}: must be a string 'module:attribute'")
-    params = raw.get("params", {})
-    if not isinstance(params, dict):
-        raise ScenarioError(f"{where} params must be a table ([controller.params]), got {params!r}")
-    for table in ("estimates", "bounds"):
-        if table in doc:
-            raise ScenarioError(f"{source}: [{table}] belongs to the paper's law; a scenario with [controller] "
-                                "kind = 'python' leaves it out")
+    params = _own_params(doc, raw, source, "python")
     if ref.count(":") != 1 or not all(ref.split(":")):
         raise ScenarioError(f"{where} object = {ref!r}: must have the form 'module:attribute', e.g. "
                             "'my_laws:make_pd'")
     # nothing is imported here: the module is found and run only when a run builds its controller
-    return PythonLaw(target=ref, params=dict(params), search_dir=str(_source_dir(source).resolve()),
+    return PythonLaw(target=ref, params=params, search_dir=str(_source_dir(source).resolve()),
                             where=f"{where} object = {ref!r}")
 
 

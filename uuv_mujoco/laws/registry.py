@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from collections.abc import Callable
 
-__all__ = ["LawSpec", "LawEntry", "LAWS", "build_law", "study_law", "law_theorem", "law_label"]
+__all__ = ["LawSpec", "LawEntry", "LAWS", "build_law", "study_law", "law_theorem"]
 
 
 @dataclass(frozen=True)
@@ -113,11 +113,3 @@ def law_theorem(law):
     the former opt-out, says the same)."""
     get = getattr(law, "theorem1", None)
     return get() if callable(get) else None
-
-
-def law_label(law, name: str) -> str:
-    """A run's ``law`` in its summary: the form ("discrete" or "continuous") of a law carrying
-    Theorem 1, the law's name (``name``) otherwise."""
-    if law_theorem(law) is None:
-        return name
-    return law.form
